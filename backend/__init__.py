@@ -1,0 +1,1 @@
+"""Study server and planners for mixed-initiative human-robot teaming research."""

@@ -1,0 +1,49 @@
+"""The mixed-initiative Frozen-Lake domain: maps, rules, knowledge, paths and explanations.
+
+Pure Python: no web, database or file I/O. Randomness always comes in as an argument.
+"""
+
+from backend.domain.actions import (
+    HumanAction,
+    HumanResponse,
+    InterventionKind,
+    RobotAction,
+    classify_response,
+)
+from backend.domain.errors import DomainError, IllegalActionError, MapError
+from backend.domain.explanations import Reason, RobotMessage
+from backend.domain.grid import Direction, GridMap, Layout, cells_of, mask_of
+from backend.domain.paths import UNREACHABLE, DistanceOracle
+from backend.domain.rules import Game, RewardParts, RoundParams, WorldState
+from backend.domain.turns import TurnOutcome, resolve_turn
+from backend.domain.views import HumanView, RobotView, human_view, robot_view
+
+__all__ = [
+    "UNREACHABLE",
+    "Direction",
+    "DistanceOracle",
+    "DomainError",
+    "Game",
+    "GridMap",
+    "HumanAction",
+    "HumanResponse",
+    "HumanView",
+    "IllegalActionError",
+    "InterventionKind",
+    "Layout",
+    "MapError",
+    "Reason",
+    "RewardParts",
+    "RobotAction",
+    "RobotMessage",
+    "RobotView",
+    "RoundParams",
+    "TurnOutcome",
+    "WorldState",
+    "cells_of",
+    "classify_response",
+    "human_view",
+    "mask_of",
+    "resolve_turn",
+    "robot_view",
+]

@@ -1,0 +1,100 @@
+"""Shortest paths under an agent's knowledge, cached by the set of cells that agent avoids.
+
+A distance map (BFS from the goal over cells not in ``blocked``) answers every "how far is the
+goal from here" and "which way is shortest" query for one knowledge state in O(1). Knowledge
+changes rarely within a round, so a small per-map cache keyed by the ``blocked`` bitmask turns
+the planner's thousands of path queries per decision into dictionary look-ups.
+"""
+
+from __future__ import annotations
+
+import random
+from collections import deque
+
+from backend.domain.grid import Direction, Layout
+
+UNREACHABLE = 1 << 30
+"""Distance reported for cells from which the goal cannot be reached (or that are blocked)."""
+
+
+class DistanceOracle:
+    """Goal distances for one map, for any set of blocked cells. Not thread-safe by design:
+    each planner/search owns its oracle (creating one is cheap)."""
+
+    __slots__ = ("_cache", "_goal", "_max_entries", "_size", "_table")
+
+    def __init__(self, layout: Layout, *, max_entries: int = 4096) -> None:
+        self._table = layout.step_table
+        self._goal = layout.goal
+        self._size = layout.size
+        self._cache: dict[int, tuple[int, ...]] = {}
+        self._max_entries = max_entries
+
+    def distances(self, blocked: int) -> tuple[int, ...]:
+        """Moves from each cell to the goal avoiding ``blocked`` (the goal itself is never
+        blocked). Blocked and cut-off cells get ``UNREACHABLE``."""
+        blocked &= ~(1 << self._goal)
+        found = self._cache.get(blocked)
+        if found is None:
+            if len(self._cache) >= self._max_entries:
+                self._cache.clear()  # bounded memory; recomputing is cheap
+            found = self._bfs(blocked)
+            self._cache[blocked] = found
+        return found
+
+    def _bfs(self, blocked: int) -> tuple[int, ...]:
+        dist = [UNREACHABLE] * self._size
+        dist[self._goal] = 0
+        queue = deque([self._goal])
+        table = self._table
+        while queue:
+            cell = queue.popleft()
+            nd = dist[cell] + 1
+            for nxt in table[cell]:
+                if nxt >= 0 and dist[nxt] == UNREACHABLE and not blocked >> nxt & 1:
+                    dist[nxt] = nd
+                    queue.append(nxt)
+        return tuple(dist)
+
+    def best_directions(self, cell: int, blocked: int) -> list[Direction]:
+        """Directions from ``cell`` that start a shortest safe path (empty if none exists)."""
+        dist = self.distances(blocked)
+        row = self._table[cell]
+        best = UNREACHABLE
+        out: list[Direction] = []
+        for direction in Direction:
+            nxt = row[direction]
+            if nxt < 0:
+                continue
+            d = dist[nxt]
+            if d < best:
+                best, out = d, [direction]
+            elif d == best and d < UNREACHABLE:
+                out.append(direction)
+        return out if best < UNREACHABLE else []
+
+    def next_direction(
+        self, cell: int, blocked: int, rng: random.Random | None = None
+    ) -> Direction | None:
+        """One shortest-path direction: the first in Direction order, or a random one of the
+        tied best when ``rng`` is given. None when the goal is unreachable."""
+        options = self.best_directions(cell, blocked)
+        if not options:
+            return None
+        if rng is None or len(options) == 1:
+            return options[0]
+        return options[rng.randrange(len(options))]
+
+    def path(self, cell: int, blocked: int) -> list[int]:
+        """The deterministic shortest path from ``cell`` to the goal (inclusive of both ends),
+        or [] when unreachable."""
+        dist = self.distances(blocked)
+        if dist[cell] >= UNREACHABLE:
+            return []
+        out = [cell]
+        while cell != self._goal:
+            direction = self.next_direction(cell, blocked)
+            assert direction is not None  # finite distance guarantees a decreasing neighbour
+            cell = self._table[cell][direction]
+            out.append(cell)
+        return out

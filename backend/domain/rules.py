@@ -1,0 +1,247 @@
+"""The rules of mixed-initiative Frozen Lake: one immutable state and a transition function.
+
+A turn: the human proposes an action, the robot answers, the world moves. What a turn costs
+(its "steps", the unit of the paper's Equation 3):
+
+* a move that is carried out (by the human under no-assist, or by the robot under take-control)
+  costs 1 step, also when it ends in a fall;
+* an interruption costs ``interruption_steps`` (default 1): the turn passes, the team stays;
+* a detection costs ``detection_steps`` (default 2, as in the paper's user study) and also
+  ``rho`` points; it is only allowed while enough steps and sensor uses remain.
+
+The per-turn reward is ``-cost - alpha*fell - rho*detected + kappa*reached_goal``, so a round's
+score ``max_steps + sum(turn rewards)`` equals Equation 3 exactly. The round ends at the goal or
+when ``max_steps`` steps are used. The robot never intervenes on a detection (the rules treat any
+answer to one as no-assist), and a take-control move that equals the human's move is no-assist.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+from backend.domain.actions import HumanAction, RobotAction
+from backend.domain.errors import DomainError, IllegalActionError
+from backend.domain.grid import Direction, GridMap, Layout
+from backend.domain.paths import DistanceOracle
+
+_TAKE_CONTROL = (False, False, True, False, True)  # indexed by RobotAction
+_INTERRUPT = (False, True, False, True, False)
+
+
+@dataclass(frozen=True)
+class RoundParams:
+    """Reward and budget parameters of one round (paper defaults: 80, 10, 2, 30)."""
+
+    max_steps: int = 80
+    alpha: float = 10.0
+    rho: float = 2.0
+    kappa: float = 30.0
+    detection_steps: int = 2
+    interruption_steps: int = 1
+    sensor_limit: int | None = None  # None = unlimited uses per round
+
+    def __post_init__(self) -> None:
+        if self.max_steps < 1:
+            raise DomainError("max_steps must be at least 1")
+        if min(self.alpha, self.rho, self.kappa) < 0:
+            raise DomainError("alpha, rho and kappa must not be negative")
+        if self.detection_steps < 0 or self.interruption_steps < 0:
+            raise DomainError("detection_steps and interruption_steps must not be negative")
+        if self.sensor_limit is not None and self.sensor_limit < 0:
+            raise DomainError("sensor_limit must be None (unlimited) or at least 0")
+
+
+class WorldState(NamedTuple):
+    """Everything that changes during a round. Cell sets are bitmasks.
+
+    ``human_seen``/``robot_seen`` are the cells each agent has observed (what it made of them
+    follows from its perception); ``revealed`` cells have their truth known to both.
+    ``prev_*`` describe the previous turn, which the next human response is judged against.
+    """
+
+    pos: int
+    steps: int
+    falls: int
+    detections: int
+    human_seen: int
+    robot_seen: int
+    revealed: int
+    visited: int
+    done: bool
+    reached_goal: bool
+    prev_human: int  # previous human action, -1 before the first turn
+    prev_robot: int  # previous effective RobotAction
+    prev_robot_dir: int  # direction of the robot's take-control move, -1 otherwise
+    prev_fell: bool
+
+
+class RewardParts(NamedTuple):
+    steps: float
+    fall: float
+    detection: float
+    goal: float
+
+    @property
+    def total(self) -> float:
+        return self.steps + self.fall + self.detection + self.goal
+
+
+class Game:
+    """Rules for one map and parameter set. The map's ``slippery`` set is the truth the rules
+    apply; a planner that must not know the truth builds a Game over a map of its beliefs."""
+
+    def __init__(self, grid: GridMap, params: RoundParams | None = None) -> None:
+        self.grid = grid
+        self.layout: Layout = grid.layout
+        self.params = params or RoundParams()
+        self.oracle = DistanceOracle(self.layout)
+        self._slippery = grid.slippery
+        self._h_perc = grid.human_perceived_slippery
+        self._r_perc = grid.robot_perceived_slippery
+        self._danger = self.layout.holes | grid.slippery
+        self._step_table = self.layout.step_table
+        self._around = self.layout.around
+
+    # --- state ---------------------------------------------------------------------------
+    def initial_state(self) -> WorldState:
+        start = self.layout.start
+        seen = self._around[start]
+        return WorldState(start, 0, 0, 0, seen, seen, 1 << start, 1 << start,
+                          False, False, -1, 0, -1, False)
+
+    def human_believed(self, s: WorldState) -> int:
+        """Cells the human believes slippery: its (possibly wrong) view of observed cells,
+        corrected wherever the truth has been revealed."""
+        return (s.human_seen & ~s.revealed & self._h_perc) | (s.revealed & self._slippery)
+
+    def robot_believed(self, s: WorldState) -> int:
+        return (s.robot_seen & ~s.revealed & self._r_perc) | (s.revealed & self._slippery)
+
+    def sensor_left(self, s: WorldState) -> int | None:
+        limit = self.params.sensor_limit
+        return None if limit is None else max(0, limit - s.detections)
+
+    def score(self, s: WorldState) -> float:
+        """Equation 3 for the round so far."""
+        p = self.params
+        return (p.max_steps - s.steps - p.alpha * s.falls - p.rho * s.detections
+                + (p.kappa if s.reached_goal else 0.0))
+
+    # --- legality ------------------------------------------------------------------------
+    def legal_human_actions(self, s: WorldState) -> tuple[HumanAction, ...]:
+        if s.done:
+            return ()
+        row = self._step_table[s.pos]
+        moves = [HumanAction(d) for d in range(4) if row[d] >= 0]
+        if self.can_detect(s):
+            moves += [HumanAction(4 + d) for d in range(4) if row[d] >= 0]
+        return tuple(moves)
+
+    def can_detect(self, s: WorldState) -> bool:
+        p = self.params
+        if p.sensor_limit is not None and s.detections >= p.sensor_limit:
+            return False
+        return p.max_steps - s.steps >= p.detection_steps
+
+    def check_human_action(self, s: WorldState, action: int) -> HumanAction:
+        """Validate a proposed action; raise IllegalActionError with the reason if it is not
+        allowed now."""
+        if s.done:
+            raise IllegalActionError("the round is over")
+        try:
+            act = HumanAction(action)
+        except ValueError:
+            raise IllegalActionError(f"unknown action code {action!r}") from None
+        if self._step_table[s.pos][act.direction] < 0:
+            raise IllegalActionError(f"cannot {act.label}: that leaves the map")
+        if act.is_detect and not self.can_detect(s):
+            p = self.params
+            if p.sensor_limit is not None and s.detections >= p.sensor_limit:
+                raise IllegalActionError("no sensor uses are left this round")
+            raise IllegalActionError("not enough steps are left to use the sensor")
+        return act
+
+    # --- the robot's own move ------------------------------------------------------------
+    def robot_direction(self, s: WorldState) -> Direction:
+        """The robot's take-control move: one step along its shortest path on its own map,
+        avoiding holes and cells it believes slippery. If it believes the goal unreachable it
+        avoids only holes and cells known to be slippery (such a path always exists on a valid
+        map)."""
+        holes = self.layout.holes
+        direction = self.oracle.next_direction(s.pos, holes | self.robot_believed(s))
+        if direction is None:
+            direction = self.oracle.next_direction(s.pos, holes | (s.revealed & self._slippery))
+        if direction is None:  # only on a map whose goal is cut off by holes
+            raise DomainError(f"{self.layout.name}: the goal cannot be reached from {s.pos}")
+        return direction
+
+    def effective_robot_action(self, s: WorldState, human: int, robot: int) -> tuple[int, int]:
+        """(effective robot action, robot move direction or -1) after the rules' two
+        normalisations: detections are never intervened on, and a take-control that makes the
+        human's own move is no-assist."""
+        if human >= 4:
+            return RobotAction.NO_ASSIST, -1
+        if _TAKE_CONTROL[robot]:
+            direction = int(self.robot_direction(s))
+            if direction == human:
+                return RobotAction.NO_ASSIST, -1
+            return robot, direction
+        return robot, -1
+
+    # --- transition ----------------------------------------------------------------------
+    def step(self, s: WorldState, human: int, robot: int) -> tuple[WorldState, float]:
+        """Apply one turn without validation (callers pass legal actions): the planner's hot
+        path. Returns the next state and the turn's reward."""
+        robot, robot_dir = self.effective_robot_action(s, human, robot)
+        p = self.params
+        pos, steps, falls, detections = s.pos, s.steps, s.falls, s.detections
+        revealed, visited = s.revealed, s.visited
+        fell = reached = False
+        reward = 0.0
+        if human >= 4:  # detection: reveal the target cell to both
+            cost = p.detection_steps
+            detections += 1
+            revealed |= 1 << self._step_table[pos][human - 4]
+            reward -= p.rho
+        elif _INTERRUPT[robot]:
+            cost = p.interruption_steps
+        else:
+            direction = robot_dir if robot_dir >= 0 else human
+            cost = 1
+            target = self._step_table[pos][direction]
+            bit = 1 << target
+            if self._danger & bit:
+                fell = True
+                falls += 1
+                revealed |= bit
+                pos = self.layout.start
+                reward -= p.alpha
+            else:
+                pos = target
+                revealed |= bit
+                visited |= bit
+                if target == self.layout.goal:
+                    reached = True
+                    reward += p.kappa
+        cost = min(cost, p.max_steps - steps)
+        steps += cost
+        reward -= cost
+        around = self._around[pos]
+        done = reached or steps >= p.max_steps
+        return (
+            WorldState(pos, steps, falls, detections, s.human_seen | around,
+                       s.robot_seen | around, revealed, visited, done, reached,
+                       human, robot, robot_dir, fell),
+            reward,
+        )
+
+    def reward_parts(self, before: WorldState, after: WorldState) -> RewardParts:
+        """Split one turn's reward into the terms of Equation 3."""
+        p = self.params
+        return RewardParts(
+            steps=-float(after.steps - before.steps),
+            fall=-p.alpha * (after.falls - before.falls),
+            detection=-p.rho * (after.detections - before.detections),
+            goal=p.kappa if after.reached_goal and not before.reached_goal else 0.0,
+        )
