@@ -12,7 +12,9 @@ from backend.domain.actions import (
 )
 from backend.domain.errors import DomainError, IllegalActionError, MapError
 from backend.domain.explanations import Reason, RobotMessage
+from backend.domain.generator import generate_map, generate_map_set
 from backend.domain.grid import Direction, GridMap, Layout, cells_of, mask_of
+from backend.domain.mapfile import check_reachable, format_map_text, parse_map_text
 from backend.domain.paths import UNREACHABLE, DistanceOracle
 from backend.domain.rules import Game, RewardParts, RoundParams, WorldState
 from backend.domain.turns import TurnOutcome, resolve_turn
@@ -41,9 +43,14 @@ __all__ = [
     "TurnOutcome",
     "WorldState",
     "cells_of",
+    "check_reachable",
     "classify_response",
+    "format_map_text",
+    "generate_map",
+    "generate_map_set",
     "human_view",
     "mask_of",
+    "parse_map_text",
     "resolve_turn",
     "robot_view",
 ]

@@ -88,7 +88,8 @@ class Layout:
             raise MapError("start and goal cannot be holes", source=self.name)
         table = _build_step_table(self.n_rows, self.n_cols)
         object.__setattr__(self, "step_table", table)
-        object.__setattr__(self, "around", tuple(mask_of(n for n in row if n >= 0) for row in table))
+        around = tuple(mask_of(n for n in row if n >= 0) for row in table)
+        object.__setattr__(self, "around", around)
 
     def check_mask(self, label: str, mask: int) -> None:
         if mask < 0 or mask >> self.size:

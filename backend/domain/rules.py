@@ -166,12 +166,11 @@ class Game:
     def robot_direction(self, s: WorldState) -> Direction:
         """The robot's take-control move: one step along its shortest path on its own map,
         avoiding holes and cells it believes slippery. If it believes the goal unreachable it
-        avoids only holes and cells known to be slippery (such a path always exists on a valid
-        map)."""
+        avoids only the holes (a path that exists on every valid map)."""
         holes = self.layout.holes
         direction = self.oracle.next_direction(s.pos, holes | self.robot_believed(s))
         if direction is None:
-            direction = self.oracle.next_direction(s.pos, holes | (s.revealed & self._slippery))
+            direction = self.oracle.next_direction(s.pos, holes)
         if direction is None:  # only on a map whose goal is cut off by holes
             raise DomainError(f"{self.layout.name}: the goal cannot be reached from {s.pos}")
         return direction

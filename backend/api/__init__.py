@@ -1,0 +1,1 @@
+"""Thin FastAPI routes; errors are mapped to HTTP in one place."""

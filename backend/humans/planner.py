@@ -1,0 +1,115 @@
+"""The simulated human's route finding: epsilon-greedy over shortest paths on its own knowledge.
+
+Expertise psi is the paper's ``1 - epsilon``: with probability epsilon the human makes a random
+legal move, otherwise it takes a shortest-path move on the map as it believes it to be (holes and
+the cells it believes slippery are avoided). The paper's A* and this breadth-first distance map
+give the same path lengths on a unit-cost grid; ties are broken at random so a population does
+not all walk the same corridor.
+"""
+
+from __future__ import annotations
+
+import random
+from collections.abc import Sequence
+
+from backend.domain.actions import HumanAction
+from backend.domain.grid import Direction, GridMap, Layout
+from backend.domain.paths import UNREACHABLE, DistanceOracle
+from backend.domain.views import HumanView
+
+
+def legal_moves(view: HumanView) -> list[Direction]:
+    return [a.direction for a in view.legal_actions if not a.is_detect]
+
+
+def can_detect(view: HumanView, direction: Direction) -> bool:
+    return HumanAction.detect(direction) in view.legal_actions
+
+
+class KnowledgePlanner:
+    """Chooses move directions for one simulated human.
+
+    ``oracle_map`` (opt-in) replaces the human's knowledge with the true slippery cells in the
+    greedy branch: the original implementation did this, no real participant can.
+    """
+
+    __slots__ = ("_layout", "_oracle", "epsilon", "oracle_map", "psi")
+
+    def __init__(self, psi: float, oracle_map: GridMap | None = None) -> None:
+        self.psi = psi
+        self.epsilon = 1.0 - psi
+        self.oracle_map = oracle_map
+        self._layout: Layout | None = None
+        self._oracle: DistanceOracle | None = None
+
+    def oracle(self, layout: Layout) -> DistanceOracle:
+        """The distance oracle for ``layout``, rebuilt only when the map changes (its cache of
+        BFS tables is what makes per-turn planning cheap)."""
+        if self._oracle is None or (layout is not self._layout and layout != self._layout):
+            if self.oracle_map is not None and self.oracle_map.layout != layout:
+                raise ValueError(f"oracle_map {self.oracle_map.name!r} does not match the "
+                                 f"layout being played ({layout.name!r})")
+            self._layout = layout
+            self._oracle = DistanceOracle(layout)
+        return self._oracle
+
+    def blocked(self, view: HumanView) -> int:
+        """Cells the greedy branch avoids."""
+        if self.oracle_map is not None:
+            return view.layout.holes | self.oracle_map.slippery
+        return view.layout.holes | view.believed_slippery
+
+    def ranked(
+        self, view: HumanView, rng: random.Random, options: Sequence[Direction]
+    ) -> list[Direction]:
+        """``options`` best first by distance to the goal on the human's knowledge; directions
+        the knowledge cuts off are ranked by the holes-only distance after the reachable ones.
+        Equal distances are shuffled, so ties are broken at random."""
+        oracle = self.oracle(view.layout)
+        own = oracle.distances(self.blocked(view))
+        holes_only = oracle.distances(view.layout.holes)
+        row = view.layout.step_table[view.pos]
+        keyed = []
+        for direction in options:
+            nxt = row[direction]
+            d_own, d_holes = own[nxt], holes_only[nxt]
+            # reachable-by-knowledge first, then reachable avoiding holes, then the rest
+            key = (0, d_own) if d_own < UNREACHABLE else (1, d_holes)
+            keyed.append((key, rng.random(), direction))
+        keyed.sort()
+        return [direction for _, _, direction in keyed]
+
+    def greedy(
+        self, view: HumanView, rng: random.Random, exclude: Direction | None = None
+    ) -> Direction:
+        """A shortest-path move on the human's knowledge (random among ties). When its
+        knowledge leaves no path it avoids only holes; if even that fails, any allowed move."""
+        options = _allowed(view, exclude)
+        oracle = self.oracle(view.layout)
+        row = view.layout.step_table[view.pos]
+        for blocked in (self.blocked(view), view.layout.holes):
+            dist = oracle.distances(blocked)
+            best = min(dist[row[d]] for d in options)
+            if best < UNREACHABLE:
+                tied = [d for d in options if dist[row[d]] == best]
+                return tied[rng.randrange(len(tied))] if len(tied) > 1 else tied[0]
+        return options[rng.randrange(len(options))]
+
+    def move(
+        self, view: HumanView, rng: random.Random, exclude: Direction | None = None
+    ) -> Direction:
+        """The epsilon-greedy move: random legal move with probability 1 - psi, else greedy.
+        ``exclude`` removes one direction (the opposing move when complying)."""
+        if rng.random() < self.epsilon:
+            options = _allowed(view, exclude)
+            return options[rng.randrange(len(options))]
+        return self.greedy(view, rng, exclude)
+
+
+def _allowed(view: HumanView, exclude: Direction | None) -> list[Direction]:
+    moves = legal_moves(view)
+    if not moves:
+        raise ValueError("the human has no legal move: the round is over")
+    allowed = [d for d in moves if d != exclude]
+    # every cell of a valid grid has at least two neighbours, so this only guards misuse
+    return allowed or moves

@@ -1,0 +1,1 @@
+"""Generic POMCP and Bayes-POMCP planners. Pure Python."""

@@ -1,0 +1,1 @@
+"""Application layer: study configs, assignment, participant flow, trial service, export."""
