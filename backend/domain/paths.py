@@ -13,6 +13,8 @@ from collections import deque
 
 from backend.domain.grid import Direction, Layout
 
+_DIRECTIONS = tuple(Direction)
+
 UNREACHABLE = 1 << 30
 """Distance reported for cells from which the goal cannot be reached (or that are blocked)."""
 
@@ -21,13 +23,16 @@ class DistanceOracle:
     """Goal distances for one map, for any set of blocked cells. Not thread-safe by design:
     each planner/search owns its oracle (creating one is cheap)."""
 
-    __slots__ = ("_cache", "_goal", "_max_entries", "_size", "_table")
+    __slots__ = ("_best_cache", "_cache", "_goal", "_max_entries", "_next_cache", "_size",
+                 "_table")
 
     def __init__(self, layout: Layout, *, max_entries: int = 4096) -> None:
         self._table = layout.step_table
         self._goal = layout.goal
         self._size = layout.size
         self._cache: dict[int, tuple[int, ...]] = {}
+        self._next_cache: dict[int, tuple[int, ...]] = {}
+        self._best_cache: dict[int, tuple[tuple[int, ...], ...]] = {}
         self._max_entries = max_entries
 
     def distances(self, blocked: int) -> tuple[int, ...]:
@@ -56,21 +61,50 @@ class DistanceOracle:
                     queue.append(nxt)
         return tuple(dist)
 
+    def next_table(self, blocked: int) -> tuple[int, ...]:
+        """For each cell, the first shortest-path direction (Direction order) or -1 when the
+        goal cannot be reached from it: the robot's take-control move in one look-up."""
+        blocked &= ~(1 << self._goal)
+        found = self._next_cache.get(blocked)
+        if found is None:
+            if len(self._next_cache) >= self._max_entries:
+                self._next_cache.clear()
+            found = tuple(self._first_best(cell, blocked) for cell in range(self._size))
+            self._next_cache[blocked] = found
+        return found
+
+    def best_table(self, blocked: int) -> tuple[tuple[int, ...], ...]:
+        """For each cell, every direction (as an int) that starts a shortest path; empty where
+        the goal cannot be reached. Lets a simulated human pick a greedy move in one look-up."""
+        blocked &= ~(1 << self._goal)
+        found = self._best_cache.get(blocked)
+        if found is None:
+            if len(self._best_cache) >= self._max_entries:
+                self._best_cache.clear()
+            found = tuple(tuple(int(d) for d in self.best_directions(cell, blocked))
+                          for cell in range(self._size))
+            self._best_cache[blocked] = found
+        return found
+
+    def _first_best(self, cell: int, blocked: int) -> int:
+        options = self.best_directions(cell, blocked)
+        return int(options[0]) if options else -1
+
     def best_directions(self, cell: int, blocked: int) -> list[Direction]:
         """Directions from ``cell`` that start a shortest safe path (empty if none exists)."""
         dist = self.distances(blocked)
         row = self._table[cell]
         best = UNREACHABLE
         out: list[Direction] = []
-        for direction in Direction:
-            nxt = row[direction]
+        for index in range(4):
+            nxt = row[index]
             if nxt < 0:
                 continue
             d = dist[nxt]
             if d < best:
-                best, out = d, [direction]
+                best, out = d, [_DIRECTIONS[index]]
             elif d == best and d < UNREACHABLE:
-                out.append(direction)
+                out.append(_DIRECTIONS[index])
         return out if best < UNREACHABLE else []
 
     def next_direction(

@@ -89,7 +89,8 @@ class RewardParts(NamedTuple):
 
 class Game:
     """Rules for one map and parameter set. The map's ``slippery`` set is the truth the rules
-    apply; a planner that must not know the truth builds a Game over a map of its beliefs."""
+    apply; a planner that must not know the truth builds a Game over a map of its beliefs.
+    A Game keeps small look-up caches, so each thread or process uses its own."""
 
     def __init__(self, grid: GridMap, params: RoundParams | None = None) -> None:
         self.grid = grid
@@ -102,6 +103,8 @@ class Game:
         self._danger = self.layout.holes | grid.slippery
         self._step_table = self.layout.step_table
         self._around = self.layout.around
+        self._robot_key = -1
+        self._robot_table: tuple[int, ...] = ()
 
     # --- state ---------------------------------------------------------------------------
     def initial_state(self) -> WorldState:
@@ -167,11 +170,19 @@ class Game:
         """The robot's take-control move: one step along its shortest path on its own map,
         avoiding holes and cells it believes slippery. If it believes the goal unreachable it
         avoids only the holes (a path that exists on every valid map)."""
+        return Direction(self._robot_dir(s))
+
+    def _robot_dir(self, s: WorldState) -> int:
         holes = self.layout.holes
-        direction = self.oracle.next_direction(s.pos, holes | self.robot_believed(s))
-        if direction is None:
-            direction = self.oracle.next_direction(s.pos, holes)
-        if direction is None:  # only on a map whose goal is cut off by holes
+        blocked = holes | (s.robot_seen & ~s.revealed & self._r_perc) | (s.revealed
+                                                                         & self._slippery)
+        if blocked != self._robot_key:  # the robot's knowledge rarely changes within a search
+            self._robot_key = blocked
+            self._robot_table = self.oracle.next_table(blocked)
+        direction = self._robot_table[s.pos]
+        if direction < 0:
+            direction = self.oracle.next_table(holes)[s.pos]
+        if direction < 0:  # only on a map whose goal is cut off by holes
             raise DomainError(f"{self.layout.name}: the goal cannot be reached from {s.pos}")
         return direction
 
@@ -182,7 +193,7 @@ class Game:
         if human >= 4:
             return RobotAction.NO_ASSIST, -1
         if _TAKE_CONTROL[robot]:
-            direction = int(self.robot_direction(s))
+            direction = self._robot_dir(s)
             if direction == human:
                 return RobotAction.NO_ASSIST, -1
             return robot, direction
@@ -192,9 +203,15 @@ class Game:
     def step(self, s: WorldState, human: int, robot: int) -> tuple[WorldState, float]:
         """Apply one turn without validation (callers pass legal actions): the planner's hot
         path. Returns the next state and the turn's reward."""
-        robot, robot_dir = self.effective_robot_action(s, human, robot)
+        robot_dir = -1
+        if human >= 4:
+            robot = 0
+        elif _TAKE_CONTROL[robot]:
+            robot_dir = self._robot_dir(s)
+            if robot_dir == human:
+                robot, robot_dir = 0, -1
         p = self.params
-        pos, steps, falls, detections = s.pos, s.steps, s.falls, s.detections
+        pos, steps, falls, detections = s[0], s[1], s[2], s[3]
         revealed, visited = s.revealed, s.visited
         fell = reached = False
         reward = 0.0
@@ -223,16 +240,18 @@ class Game:
                 if target == self.layout.goal:
                     reached = True
                     reward += p.kappa
-        cost = min(cost, p.max_steps - steps)
-        steps += cost
-        reward -= cost
+        left = p.max_steps - steps
+        if cost >= left:  # the last turn of the round: it cannot use more than what is left
+            cost = left
+            done = True
+        else:
+            done = reached
         around = self._around[pos]
-        done = reached or steps >= p.max_steps
         return (
-            WorldState(pos, steps, falls, detections, s.human_seen | around,
+            WorldState(pos, steps + cost, falls, detections, s.human_seen | around,
                        s.robot_seen | around, revealed, visited, done, reached,
                        human, robot, robot_dir, fell),
-            reward,
+            reward - cost,
         )
 
     def reward_parts(self, before: WorldState, after: WorldState) -> RewardParts:

@@ -1,0 +1,306 @@
+"""POMCP (Silver & Veness 2010): Monte-Carlo tree search over action-observation histories.
+
+Each history node keeps an unweighted particle belief; each action node its visit count and
+mean return. ``plan()`` runs simulations until ``n_sims`` or ``max_time_s`` (whichever comes
+first) and returns ``(action, info)``; ``update(action, observation)`` moves the root to the
+observed history and keeps that subtree (tree reuse), reinvigorating the belief when too few
+particles reached it.
+
+Errors: PlanningError
+├── an invalid PlannerConfig
+└── planning from an empty belief
+"""
+
+from __future__ import annotations
+
+import gc
+import math
+import random
+import time
+from collections.abc import Hashable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Generic, TypeVar
+
+from backend.planning.model import GenerativeModel, RolloutModel
+
+S = TypeVar("S")
+A = TypeVar("A", bound=Hashable)
+Obs = TypeVar("Obs", bound=Hashable)
+
+
+class PlanningError(Exception):
+    """Invalid planner configuration or an impossible planning request."""
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Frozen search settings. ``epsilon`` cuts the search where ``gamma**depth < epsilon``;
+    ``max_depth`` overrides that cut (required when gamma is 1)."""
+
+    n_sims: int = 100
+    max_time_s: float | None = None
+    gamma: float = 0.99
+    epsilon: float = 0.99**30
+    exploration: float = 20.0  # c in UCB1: V + c * sqrt(ln N(h) / N(ha))
+    seed: int = 0
+    max_depth: int | None = None
+    max_node_particles: int = 1000  # particles kept per history node
+    min_particles: int = 20  # below this after update(), the belief is reinvigorated
+    reinvigoration_tries: int = 2000
+    root_min_visits: int = 0  # every root action is tried this often before UCB takes over
+    default_margin: float = 0.0  # keep the default action unless another beats it by this
+
+    def __post_init__(self) -> None:
+        if self.n_sims < 1 and self.max_time_s is None:
+            raise PlanningError("n_sims must be at least 1 (or give max_time_s)")
+        if self.max_time_s is not None and not (math.isfinite(self.max_time_s)
+                                                and self.max_time_s > 0):
+            raise PlanningError("max_time_s must be a positive, finite number of seconds")
+        if not 0 < self.gamma <= 1:
+            raise PlanningError("gamma must be in (0, 1]")
+        if self.max_depth is None and (self.gamma == 1 or not 0 < self.epsilon < 1):
+            raise PlanningError("with gamma = 1 or epsilon outside (0, 1) give max_depth")
+        if self.max_depth is not None and self.max_depth < 1:
+            raise PlanningError("max_depth must be at least 1")
+        if not self.exploration >= 0:  # also refuses NaN
+            raise PlanningError("exploration must not be negative")
+        if self.max_node_particles < 1 or self.min_particles < 0:
+            raise PlanningError("particle limits must be positive")
+        if self.reinvigoration_tries < 0 or self.root_min_visits < 0:
+            raise PlanningError("reinvigoration_tries and root_min_visits must not be negative")
+        if not self.default_margin >= 0:  # also refuses NaN
+            raise PlanningError("default_margin must not be negative")
+
+    @property
+    def depth_limit(self) -> int:
+        """The deepest depth simulated: the largest d with gamma**d >= epsilon."""
+        if self.max_depth is not None:
+            return self.max_depth
+        return math.floor(math.log(self.epsilon) / math.log(self.gamma) + 1e-9)
+
+
+@dataclass
+class SearchInfo:
+    n_sims: int
+    elapsed_s: float
+    action_values: dict[Any, float]
+    visit_counts: dict[Any, int]
+    max_depth_reached: int
+    root_particles: int
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "n_sims": self.n_sims,
+            "elapsed_s": self.elapsed_s,
+            "action_values": {str(k): v for k, v in self.action_values.items()},
+            "visit_counts": {str(k): v for k, v in self.visit_counts.items()},
+            "max_depth_reached": self.max_depth_reached,
+            "root_particles": self.root_particles,
+            **self.extra,
+        }
+
+
+class ActionNode:
+    __slots__ = ("children", "n", "value")
+
+    def __init__(self) -> None:
+        self.n = 0
+        self.value = 0.0
+        self.children: dict[Any, HistoryNode] = {}
+
+
+class HistoryNode:
+    __slots__ = ("actions", "n", "particles")
+
+    def __init__(self) -> None:
+        self.n = 0
+        self.particles: list[Any] = []
+        self.actions: dict[Any, ActionNode] | None = None  # None until expanded
+
+
+class POMCP(Generic[S, A, Obs]):
+    def __init__(
+        self,
+        model: GenerativeModel[S, A, Obs],
+        config: PlannerConfig,
+        initial_belief: Sequence[S],
+    ) -> None:
+        self.model = model
+        self.config = config
+        self.root = HistoryNode()
+        self.root.particles = list(initial_belief)
+        self.last_update_deprived = False
+        self._depth_limit = config.depth_limit
+        self._rollout = model.rollout if isinstance(model, RolloutModel) else None
+        self._deepest = 0
+
+    def set_model(self, model: GenerativeModel[S, A, Obs]) -> None:
+        """Swap the model (e.g. the robot learnt something about the map); the tree stays."""
+        self.model = model
+        self._rollout = model.rollout if isinstance(model, RolloutModel) else None
+
+    # --- search --------------------------------------------------------------------------
+    def plan(self, rng: random.Random | None = None) -> tuple[A, SearchInfo]:
+        cfg = self.config
+        rng = rng if rng is not None else random.Random(cfg.seed)
+        root = self.root
+        if not root.particles:
+            raise PlanningError("the root belief has no particles to plan from")
+        started = time.perf_counter()
+        deadline = started + cfg.max_time_s if cfg.max_time_s is not None else math.inf
+        budget = cfg.n_sims if cfg.n_sims >= 1 else math.inf
+        particles = root.particles
+        default = self._default(particles[0])
+        self._deepest = 0
+        sims = 0
+        # The tree holds no reference cycles, so reference counting frees it; pausing the
+        # cyclic collector keeps it from re-scanning thousands of new nodes mid-search.
+        collecting = gc.isenabled()
+        gc.disable()
+        try:
+            while sims < budget:
+                state = particles[int(rng.random() * len(particles))]
+                self._simulate(state, root, 0, rng)
+                sims += 1
+                if time.perf_counter() >= deadline:
+                    break
+        finally:
+            if collecting:
+                gc.enable()
+        elapsed = time.perf_counter() - started
+        assert root.actions is not None
+        action = self._greedy(root, default)
+        info = SearchInfo(
+            n_sims=sims,
+            elapsed_s=elapsed,
+            action_values={a: node.value for a, node in root.actions.items() if node.n},
+            visit_counts={a: node.n for a, node in root.actions.items()},
+            max_depth_reached=self._deepest,
+            root_particles=len(particles),
+        )
+        return action, info
+
+    def _simulate(self, state: S, node: HistoryNode, depth: int, rng: random.Random) -> float:
+        if depth > self._depth_limit:
+            return 0.0
+        if depth > self._deepest:
+            self._deepest = depth
+        model = self.model
+        if node.actions is None:  # a new leaf: expand it, estimate its value by a rollout
+            node.actions = {a: ActionNode() for a in model.actions(state)}
+            node.n += 1
+            return self._estimate(state, depth, rng)
+        action, anode = self._ucb(node, rng, depth == 0)
+        nxt, obs, reward, terminal = model.step(state, action, rng)
+        if terminal:
+            ret = reward
+        else:
+            child = anode.children.get(obs)
+            if child is None:
+                child = anode.children[obs] = HistoryNode()
+            if len(child.particles) < self.config.max_node_particles:
+                child.particles.append(nxt)
+            ret = reward + self.config.gamma * self._simulate(nxt, child, depth + 1, rng)
+        node.n += 1
+        anode.n += 1
+        anode.value += (ret - anode.value) / anode.n
+        return ret
+
+    def _ucb(self, node: HistoryNode, rng: random.Random,
+             at_root: bool = False) -> tuple[A, ActionNode]:
+        assert node.actions is not None
+        floor = max(1, self.config.root_min_visits) if at_root else 1
+        untried = [a for a, child in node.actions.items() if child.n < floor]
+        if untried:
+            action = untried[int(rng.random() * len(untried))] if len(untried) > 1 else untried[0]
+            return action, node.actions[action]
+        log_n = math.log(node.n)
+        c = self.config.exploration
+        best_score = -math.inf
+        best: tuple[A, ActionNode] | None = None
+        for action, child in node.actions.items():
+            score = child.value + c * math.sqrt(log_n / child.n)
+            if score > best_score:
+                best_score, best = score, (action, child)
+        assert best is not None
+        return best
+
+    def _estimate(self, state: S, depth: int, rng: random.Random) -> float:
+        if self._rollout is not None:
+            return self._rollout(state, rng, depth, self._depth_limit, self.config.gamma)
+        model, gamma = self.model, self.config.gamma
+        total, discount = 0.0, 1.0
+        while depth <= self._depth_limit:
+            options = model.actions(state)
+            action = options[int(rng.random() * len(options))]
+            state, _, reward, terminal = model.step(state, action, rng)
+            total += discount * reward
+            if terminal:
+                break
+            discount *= gamma
+            depth += 1
+        return total
+
+    def _default(self, state: S) -> A | None:
+        pick = getattr(self.model, "default_action", None)
+        return pick(state) if callable(pick) else None
+
+    def _greedy(self, node: HistoryNode, default: A | None) -> A:
+        """The best-valued root action; a model's default action (e.g. "do nothing") is kept
+        unless another beats it by more than ``default_margin``."""
+        assert node.actions is not None
+        tried = [(child.value, child.n, a) for a, child in node.actions.items() if child.n]
+        if not tried:
+            return default if default is not None else next(iter(node.actions))
+        value, _, best = max(tried, key=lambda t: (t[0], t[1]))
+        keep = node.actions.get(default) if default is not None else None
+        if keep is not None and keep.n and value - keep.value <= self.config.default_margin:
+            return default  # type: ignore[return-value]
+        return best  # type: ignore[no-any-return]
+
+    # --- tree reuse ----------------------------------------------------------------------
+    def update(
+        self,
+        action: A,
+        observation: Obs,
+        rng: random.Random,
+        *,
+        particles: Sequence[S] | None = None,
+        keep_subtree: bool = True,
+    ) -> None:
+        """Make the history (root, action, observation) the new root.
+
+        ``particles`` replaces the new root's belief with the caller's exact posterior (as
+        Bayes-POMCP does); otherwise the particles that simulations left there are used and,
+        if fewer than ``min_particles``, topped up by rejection sampling from the old root
+        (reinvigoration). Never raises for an unexpected observation.
+        """
+        old = self.root
+        anode = old.actions.get(action) if old.actions else None
+        child = anode.children.get(observation) if anode and keep_subtree else None
+        new = child if child is not None else HistoryNode()
+        self.last_update_deprived = False
+        if particles is not None:
+            new.particles = list(particles)
+        elif len(new.particles) < self.config.min_particles:
+            self._reinvigorate(old, new, action, observation, rng)
+        self.root = new
+
+    def _reinvigorate(self, old: HistoryNode, new: HistoryNode, action: A, observation: Obs,
+                      rng: random.Random) -> None:
+        source = old.particles
+        want = self.config.min_particles
+        tries = 0
+        while source and len(new.particles) < want and tries < self.config.reinvigoration_tries:
+            tries += 1
+            state = source[rng.randrange(len(source))]
+            nxt, obs, _, _ = self.model.step(state, action, rng)
+            if obs == observation:
+                new.particles.append(nxt)
+        if not new.particles:
+            # nothing consistent with the observation: keep planning from the prior belief
+            # moved one step, rather than failing the real interaction
+            self.last_update_deprived = True
+            for state in source[:want]:
+                new.particles.append(self.model.step(state, action, rng)[0])
