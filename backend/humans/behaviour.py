@@ -16,6 +16,7 @@ robot's belief update and these models agree on every label.
 from __future__ import annotations
 
 import random
+from abc import ABC, abstractmethod
 
 from backend.domain.actions import HumanAction, InterventionKind
 from backend.domain.grid import Direction, GridMap
@@ -24,7 +25,7 @@ from backend.humans.compliance import check_unit
 from backend.humans.planner import KnowledgePlanner, can_detect, legal_moves
 
 
-class ResponsiveHuman:
+class ResponsiveHuman(ABC):
     """Base class: subclasses supply the per-turn compliance probability and may observe each
     view (``_observe``) and their own choice (``_chose``) to keep state."""
 
@@ -56,6 +57,7 @@ class ResponsiveHuman:
 
     def reset(self) -> None:
         """Static models keep no episode state."""
+        return None  # a hook: subclasses override it when they keep state
 
     def describe(self) -> dict[str, object]:
         return {
@@ -66,14 +68,17 @@ class ResponsiveHuman:
         }
 
     # --- hooks -------------------------------------------------------------------------
+    @abstractmethod
     def _compliance(self, view: HumanView, rng: random.Random) -> float:
-        raise NotImplementedError
+        """This turn's probability of complying with the previous intervention."""
 
     def _observe(self, view: HumanView) -> None:
         """Called first in every ``act``, before any randomness is drawn."""
+        return None  # a hook: subclasses override it when they keep state
 
     def _chose(self, view: HumanView, action: HumanAction, complied: bool) -> None:
         """Called last in every ``act`` with the chosen action."""
+        return None  # a hook: subclasses override it when they keep state
 
     # --- turn logic --------------------------------------------------------------------
     def _free_turn(self, view: HumanView, rng: random.Random) -> HumanAction:

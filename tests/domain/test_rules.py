@@ -40,13 +40,7 @@ def game() -> Game:
 
 
 def play(game: Game, *turns: tuple[int, int]):  # type: ignore[no-untyped-def]
-    state = game.initial_state()
-    outcomes = []
-    for human, robot in turns:
-        out = resolve_turn(game, state, human, robot)
-        outcomes.append(out)
-        state = out.after
-    return state, outcomes
+    return play_from(game, game.initial_state(), *turns)
 
 
 def test_initial_state_observes_neighbours_of_start(game: Game) -> None:
