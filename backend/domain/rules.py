@@ -104,6 +104,12 @@ class Game:
         self._step_table = self.layout.step_table
         self._around = self.layout.around
         self._robot_key = -1
+        # parameters as plain attributes: the planner's hot path reads them millions of times
+        p = self.params
+        self._max_steps, self._detection_steps = p.max_steps, p.detection_steps
+        self._interruption_steps = p.interruption_steps
+        self._alpha, self._rho, self._kappa = p.alpha, p.rho, p.kappa
+        self._start, self._goal = self.layout.start, self.layout.goal
         self._robot_table: tuple[int, ...] = ()
 
     # --- state ---------------------------------------------------------------------------
@@ -210,37 +216,35 @@ class Game:
             robot_dir = self._robot_dir(s)
             if robot_dir == human:
                 robot, robot_dir = 0, -1
-        p = self.params
         pos, steps, falls, detections = s[0], s[1], s[2], s[3]
         revealed, visited = s.revealed, s.visited
         fell = reached = False
         reward = 0.0
         if human >= 4:  # detection: reveal the target cell to both
-            cost = p.detection_steps
+            cost = self._detection_steps
             detections += 1
             revealed |= 1 << self._step_table[pos][human - 4]
-            reward -= p.rho
+            reward -= self._rho
         elif _INTERRUPT[robot]:
-            cost = p.interruption_steps
+            cost = self._interruption_steps
         else:
-            direction = robot_dir if robot_dir >= 0 else human
             cost = 1
-            target = self._step_table[pos][direction]
+            target = self._step_table[pos][robot_dir if robot_dir >= 0 else human]
             bit = 1 << target
             if self._danger & bit:
                 fell = True
                 falls += 1
                 revealed |= bit
-                pos = self.layout.start
-                reward -= p.alpha
+                pos = self._start
+                reward -= self._alpha
             else:
                 pos = target
                 revealed |= bit
                 visited |= bit
-                if target == self.layout.goal:
+                if target == self._goal:
                     reached = True
-                    reward += p.kappa
-        left = p.max_steps - steps
+                    reward += self._kappa
+        left = self._max_steps - steps
         if cost >= left:  # the last turn of the round: it cannot use more than what is left
             cost = left
             done = True
