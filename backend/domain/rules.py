@@ -20,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from backend.domain.actions import HumanAction, RobotAction
+from backend.domain.actions import HumanAction
 from backend.domain.errors import DomainError, IllegalActionError
 from backend.domain.grid import Direction, GridMap, Layout
 from backend.domain.paths import DistanceOracle
@@ -192,23 +192,12 @@ class Game:
             raise DomainError(f"{self.layout.name}: the goal cannot be reached from {s.pos}")
         return direction
 
-    def effective_robot_action(self, s: WorldState, human: int, robot: int) -> tuple[int, int]:
-        """(effective robot action, robot move direction or -1) after the rules' two
-        normalisations: detections are never intervened on, and a take-control that makes the
-        human's own move is no-assist."""
-        if human >= 4:
-            return RobotAction.NO_ASSIST, -1
-        if _TAKE_CONTROL[robot]:
-            direction = self._robot_dir(s)
-            if direction == human:
-                return RobotAction.NO_ASSIST, -1
-            return robot, direction
-        return robot, -1
-
     # --- transition ----------------------------------------------------------------------
     def step(self, s: WorldState, human: int, robot: int) -> tuple[WorldState, float]:
         """Apply one turn without validation (callers pass legal actions): the planner's hot
-        path. Returns the next state and the turn's reward."""
+        path. Returns the next state and the turn's reward. The state records the robot's
+        answer after two normalisations: detections are never intervened on, and a
+        take-control that makes the human's own move is no-assist."""
         robot_dir = -1
         if human >= 4:
             robot = 0

@@ -51,14 +51,14 @@ def resolve_turn(game: Game, s: WorldState, human: int, robot: int) -> TurnOutco
     """Validate and apply one turn; raises IllegalActionError for an illegal human action."""
     action = game.check_human_action(s, human)
     requested = RobotAction(robot)
-    effective_code, direction_code = game.effective_robot_action(s, int(action), int(requested))
-    effective = RobotAction(effective_code)
-    direction = Direction(direction_code) if direction_code >= 0 else None
+    after, _ = game.step(s, int(action), int(requested))
+    # the stepped state records the robot's answer after the rules' normalisations
+    effective = RobotAction(after.prev_robot)
+    direction = Direction(after.prev_robot_dir) if after.prev_robot_dir >= 0 else None
     reason: Reason | None = None
     if effective.intervenes:
         reason = intervention_reason(game.layout, game.oracle, game.robot_believed(s),
                                      s.pos, action)
-    after, _ = game.step(s, int(action), int(requested))
     if action.is_detect:
         target = game.layout.step_table[s.pos][action.direction]
     elif effective.kind is InterventionKind.INTERRUPT:
