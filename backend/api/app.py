@@ -1,18 +1,97 @@
-"""The FastAPI application factory."""
+"""The FastAPI application factory.
+
+``create_app(settings)`` migrates the database (unless told not to), loads every study config
+in ``study_config/`` and its instruments, records each study version in the database, and
+starts the robot's decision pool. Nothing about a participant lives in memory: any number of
+worker processes can serve the same database.
+"""
 
 from __future__ import annotations
 
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from dataclasses import dataclass, field
+
 from fastapi import FastAPI
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session, sessionmaker
 
+from backend.api import errors
+from backend.api.routes import router
+from backend.db import repo
+from backend.db.engine import make_engine, migrate, session_factory
 from backend.map_library import load_maps
+from backend.settings import Settings
+from backend.study.config import load_studies
+from backend.study.decisions import DecisionPool
+from backend.study.flow import StudyContext
+from backend.study.instruments import load_instruments
 
 
-def create_app() -> FastAPI:
-    app = FastAPI(title="Mixed-initiative teaming study server")
-    maps = load_maps()  # fail at start-up, not mid-study, if a shipped map is broken
+@dataclass
+class AppState:
+    settings: Settings
+    sessions: sessionmaker[Session]
+    studies: dict[str, StudyContext]
+    pool: DecisionPool
+    # older versions of a study, rebuilt from their database snapshot for participants who
+    # entered before the config file changed
+    versions: dict[int, StudyContext] = field(default_factory=dict)
 
-    @app.get("/health")
+
+def _register(sessions: sessionmaker[Session], settings: Settings) -> dict[str, StudyContext]:
+    instruments = load_instruments(settings.study_dir / "instruments")
+    contexts: dict[str, StudyContext] = {}
+    for slug, config in load_studies(settings.study_dir).items():
+        for attempt in range(2):  # two workers starting together may race to insert it
+            try:
+                with sessions.begin() as session:
+                    study = repo.get_or_create_study(
+                        session, slug=slug, title=config.title,
+                        content_hash=config.content_hash,
+                        config=config.model_dump(mode="json"), is_open=config.open)
+                    study_id = study.id
+                break
+            except IntegrityError:
+                if attempt:
+                    raise
+        contexts[slug] = StudyContext(config=config, study_id=study_id, instruments=instruments)
+    return contexts
+
+
+def create_app(settings: Settings | None = None, *, auto_migrate: bool = True) -> FastAPI:
+    settings = settings or Settings()
+    load_maps()  # fail at start-up, not mid-study, if a shipped map is broken
+    if auto_migrate:
+        migrate(settings.database_url)
+    engine = make_engine(settings.database_url, echo=settings.echo_sql)
+    sessions = session_factory(engine)
+    state = AppState(settings=settings, sessions=sessions,
+                     studies=_register(sessions, settings),
+                     pool=DecisionPool(settings.planner_workers,
+                                       grace_s=settings.decision_grace_s))
+
+    @asynccontextmanager
+    async def lifespan(_: FastAPI) -> AsyncIterator[None]:
+        yield
+        state.pool.close()
+        engine.dispose()
+
+    app = FastAPI(title="Mixed-initiative teaming study server", lifespan=lifespan,
+                  description="Participant flow and game API. Every error has the shape "
+                              '{"error": code, "message": text, "detail": ...}.')
+    app.state.study = state
+    errors.install(app)
+    app.include_router(router)
+
+    @app.get("/", tags=["meta"])
+    def index() -> dict[str, object]:
+        """What this server offers (the participant pages come with the browser frontend)."""
+        return {"studies": {slug: f"/study/{slug}" for slug in sorted(state.studies)},
+                "default_study": f"/study/{settings.default_study}", "api_docs": "/docs"}
+
+    @app.get("/health", tags=["meta"])
     def health() -> dict[str, object]:
-        return {"status": "ok", "maps": sorted(maps)}
+        return {"status": "ok", "studies": sorted(state.studies)}
 
     return app

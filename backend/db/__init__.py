@@ -1,1 +1,2 @@
-"""SQLAlchemy models and every database query."""
+"""Persistence: SQLAlchemy models (``models``), engines and migrations (``engine``) and every
+query the application makes (``repo``)."""

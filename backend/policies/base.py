@@ -2,7 +2,9 @@
 
 A policy sees only a ``RobotView`` (its own knowledge, never the hidden map) and the random
 generator it is given. Policies that learn during a round keep that state themselves and clear
-it in ``reset()``, which the runner calls before every round.
+it in ``reset()``, which the runner calls before every round. ``snapshot()`` returns that
+state as plain JSON data and ``restore()`` takes it back, so a server can keep it in its
+database between requests and any worker process can continue a round.
 """
 
 from __future__ import annotations
@@ -39,6 +41,13 @@ class RobotPolicy(Protocol):
         """Parameters to store with every round this policy plays."""
         ...
 
+    def snapshot(self) -> dict[str, Any]:
+        """What the policy has learnt so far in this round, as JSON-able data."""
+        ...
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        """Continue from a ``snapshot()``; raises ValueError for data it cannot use."""
+
 
 class NoAssistPolicy:
     """The baseline: the robot never intervenes."""
@@ -53,3 +62,9 @@ class NoAssistPolicy:
 
     def describe(self) -> dict[str, Any]:
         return {"policy": self.name}
+
+    def snapshot(self) -> dict[str, Any]:
+        return {}
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        return None

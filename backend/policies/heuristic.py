@@ -10,6 +10,7 @@ a row, never right after a detection, and never on a detection.
 from __future__ import annotations
 
 import random
+from collections.abc import Mapping
 from typing import Any
 
 from backend.domain.actions import InterventionKind, RobotAction
@@ -45,6 +46,15 @@ class HeuristicPolicy:
 
     def reset(self) -> None:
         self._path_interventions = 0
+
+    def snapshot(self) -> dict[str, Any]:
+        return {"path_interventions": self._path_interventions}
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        count = state.get("path_interventions", 0)
+        if not isinstance(count, int) or isinstance(count, bool) or count < 0:
+            raise ValueError("path_interventions must be a non-negative integer")
+        self._path_interventions = count
 
     def decide(self, view: RobotView, rng: random.Random) -> RobotDecision:
         reason = self._reason(view)

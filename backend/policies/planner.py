@@ -15,6 +15,8 @@ All three are one ``PlannerPolicy`` with different switches (see the factories a
 from __future__ import annotations
 
 import random
+from collections import Counter
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Literal
 
@@ -80,6 +82,31 @@ class PlannerPolicy:
         self._planner: POMCP[TeamState, int, int] | None = None
         self._last_action: int | None = None
         self._games: dict[tuple[int, RoundParams], Game] = {}
+
+    def snapshot(self) -> dict[str, Any]:
+        """The compliance belief as distinct particles with their multiplicities (a handful of
+        numbers: with the paper's uniform prior every particle is the same). The search tree is
+        not kept: a restored policy searches from a fresh tree."""
+        counts = Counter(self.belief.particles)
+        return {"categories": self.belief.categories,
+                "particles": [[*p, n] for p, n in counts.items()]}
+
+    def restore(self, state: Mapping[str, Any]) -> None:
+        self.reset()
+        if not state:
+            return
+        k = self.config.human.categories
+        rows = state.get("particles")
+        if state.get("categories") != k or not isinstance(rows, list) or not rows:
+            raise ValueError(f"a planner snapshot needs categories={k} and a list of particles")
+        particles: list[tuple[int, ...]] = []
+        width = 4 * k + 1
+        for row in rows:
+            if (not isinstance(row, list) or len(row) != width
+                    or not all(isinstance(v, int) and v >= 1 for v in row)):
+                raise ValueError(f"each particle is {width} positive integers (counts, copies)")
+            particles += [tuple(row[:-1])] * row[-1]
+        self.belief = ComplianceBelief.from_particles(particles, categories=k)
 
     def decide(self, view: RobotView, rng: random.Random) -> RobotDecision:
         cfg = self.config

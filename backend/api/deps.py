@@ -1,0 +1,74 @@
+"""Request dependencies: the database session (commits before the reply is sent, rolls back
+on any error) and the participant (from the HttpOnly cookie or a Bearer token)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Annotated
+
+from fastapi import Depends, Request
+from sqlalchemy.orm import Session
+
+from backend.db import repo
+from backend.db.models import Participant
+from backend.study.config import StudyConfig
+from backend.study.errors import Forbidden, NotFound
+from backend.study.flow import StudyContext, hash_token
+
+
+def app_state(request: Request):  # type: ignore[no-untyped-def]
+    return request.app.state.study
+
+
+def _session(request: Request) -> Iterator[Session]:
+    session = request.app.state.study.sessions()
+    try:
+        yield session
+        session.commit()
+    except BaseException:
+        session.rollback()
+        raise
+    finally:
+        session.close()
+
+
+DbSession = Annotated[Session, Depends(_session, scope="function")]
+
+
+def _token(request: Request) -> str | None:
+    header = request.headers.get("authorization", "")
+    if header.lower().startswith("bearer "):
+        return header[7:].strip() or None
+    return request.cookies.get(request.app.state.study.settings.cookie_name)
+
+
+def current_participant(request: Request, session: DbSession) -> Participant:
+    token = _token(request)
+    if not token:
+        raise Forbidden("no participant session: open your study link again",
+                        code="not_signed_in")
+    participant = repo.participant_by_token_hash(session, hash_token(token))
+    if participant is None:
+        raise Forbidden("this participant session is not known", code="not_signed_in")
+    return participant
+
+
+CurrentParticipant = Annotated[Participant, Depends(current_participant)]
+
+
+def study_of(request: Request, participant: Participant) -> StudyContext:
+    """The exact study version the participant entered (the config file may have changed
+    since: then the version is rebuilt from its snapshot in the database)."""
+    state = request.app.state.study
+    ctx: StudyContext | None = state.studies.get(participant.study_slug)
+    if ctx is None:
+        raise NotFound("this participant's study is no longer served here")
+    if ctx.study_id == participant.study_id:
+        return ctx
+    old: StudyContext | None = state.versions.get(participant.study_id)
+    if old is None:
+        config = StudyConfig.model_validate(participant.study.config)
+        old = StudyContext(config=config, study_id=participant.study_id,
+                           instruments=ctx.instruments)
+        state.versions[participant.study_id] = old
+    return old

@@ -1,0 +1,74 @@
+"""Every error leaves the API in one shape, ``{"error": <code>, "detail": ..., "message": ...}``,
+rendered here and nowhere else. Study errors map to 4xx; anything unexpected is a logged 500
+that reveals nothing."""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from backend.study.errors import (
+    AnswersInvalid,
+    ConfigError,
+    Conflict,
+    Forbidden,
+    InvalidRequest,
+    NotFound,
+    StudyClosed,
+    StudyError,
+)
+
+log = logging.getLogger("backend.api")
+
+STATUS: tuple[tuple[type[StudyError], int], ...] = (
+    (AnswersInvalid, 422),
+    (InvalidRequest, 422),
+    (NotFound, 404),
+    (Conflict, 409),
+    (Forbidden, 403),
+    (StudyClosed, 403),
+    (ConfigError, 400),
+)
+
+
+def error_body(code: str, message: str, detail: Any = None) -> dict[str, Any]:
+    return {"error": code, "message": message, "detail": detail}
+
+
+def status_for(error: StudyError) -> int:
+    for kind, status in STATUS:
+        if isinstance(error, kind):
+            return status
+    return 400
+
+
+def install(app: FastAPI) -> None:
+    @app.exception_handler(StudyError)
+    async def study_error(_: Request, error: StudyError) -> JSONResponse:
+        return JSONResponse(error_body(error.code, str(error), error.detail),
+                            status_code=status_for(error))
+
+    @app.exception_handler(RequestValidationError)
+    async def bad_request(_: Request, error: RequestValidationError) -> JSONResponse:
+        detail = [{"field": ".".join(str(p) for p in e.get("loc", ())), "problem": e.get("msg")}
+                  for e in error.errors()]
+        return JSONResponse(error_body("invalid_request", "the request is not valid", detail),
+                            status_code=422)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def http_error(_: Request, error: StarletteHTTPException) -> JSONResponse:
+        code = {404: "not_found", 405: "method_not_allowed", 401: "unauthorised"}.get(
+            error.status_code, "http_error")
+        return JSONResponse(error_body(code, str(error.detail)), status_code=error.status_code,
+                            headers=getattr(error, "headers", None))
+
+    @app.exception_handler(Exception)
+    async def unexpected(request: Request, error: Exception) -> JSONResponse:
+        log.exception("unhandled error on %s %s", request.method, request.url.path)
+        return JSONResponse(error_body("internal_error", "something went wrong on our side"),
+                            status_code=500)

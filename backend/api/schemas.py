@@ -1,0 +1,75 @@
+"""Request and response bodies of the JSON API (what /docs shows)."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class EntryRequest(Strict):
+    recruitment: dict[str, str] = Field(default_factory=dict, max_length=20,
+                                        description="e.g. PROLIFIC_PID, STUDY_ID, SESSION_ID")
+    bot: bool = Field(False, description="set by the piloting bots; flagged in the data")
+
+
+class EntryResponse(BaseModel):
+    token: str = Field(description="also set as an HttpOnly cookie; send as a Bearer token")
+    participant_code: str
+    resume_url: str
+    page: dict[str, Any]
+
+
+class ConsentRequest(Strict):
+    agree: bool
+
+
+class AnswersRequest(Strict):
+    answers: dict[str, Any] = Field(max_length=200)
+
+
+class RankingRequest(Strict):
+    ranking: list[str] = Field(max_length=50, description="condition ids, best first")
+
+
+class EventRequest(Strict):
+    kind: str = Field(max_length=30)
+    page: str | None = Field(None, max_length=60)
+    detail: dict[str, Any] = Field(default_factory=dict, max_length=20)
+    client_time: datetime | None = None
+
+
+class ActionRequest(Strict):
+    seq: int = Field(ge=1, le=100_000, description="1 for the first proposal of the round, "
+                     "then +1; a repeat returns the stored reply")
+    action: Literal["move", "detect"]
+    direction: Literal["up", "right", "down", "left"]
+    client_rt_ms: float | None = Field(None, ge=0, le=86_400_000,
+                                       description="reaction time measured in the browser")
+
+
+class PageResponse(BaseModel):
+    model_config = ConfigDict(extra="allow")
+    kind: str
+    status: str
+    progress: dict[str, Any]
+
+
+class TurnResponse(BaseModel):
+    model_config = ConfigDict(extra="allow")
+    seq: int
+    turn: dict[str, Any]
+    board: dict[str, Any]
+
+
+class StudyInfo(BaseModel):
+    slug: str
+    title: str
+    description: str
+    estimated_minutes: int
+    open: bool

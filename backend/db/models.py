@@ -1,0 +1,189 @@
+"""The study database: one class per table (SQLAlchemy 2, typed ``Mapped`` columns).
+
+Tables: studies (an exact config snapshot + its hash), participants, rounds, steps (one row per
+turn, written in the transaction that advances the game), questionnaire_responses (one row per
+item) and events (page shown, reload, focus lost, resumed). Times are timezone-aware UTC.
+The schema itself is built by the Alembic migrations in ``migrations/``, never ``create_all``.
+"""
+
+from __future__ import annotations
+
+from datetime import UTC, datetime
+from typing import Any, ClassVar
+
+from sqlalchemy import (
+    JSON,
+    Boolean,
+    DateTime,
+    Float,
+    ForeignKey,
+    Index,
+    Integer,
+    MetaData,
+    String,
+    Text,
+    UniqueConstraint,
+)
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
+
+NAMING_CONVENTION = {
+    "ix": "ix_%(column_0_label)s",
+    "uq": "uq_%(table_name)s_%(column_0_N_name)s",
+    "ck": "ck_%(table_name)s_%(constraint_name)s",
+    "fk": "fk_%(table_name)s_%(column_0_name)s_%(referred_table_name)s",
+    "pk": "pk_%(table_name)s",
+}
+
+
+def utcnow() -> datetime:
+    return datetime.now(UTC)
+
+
+class Base(DeclarativeBase):
+    metadata = MetaData(naming_convention=NAMING_CONVENTION)
+    type_annotation_map: ClassVar[dict[Any, Any]] = {
+        dict[str, Any]: JSON, list[Any]: JSON, datetime: DateTime(timezone=True)}
+
+
+class Study(Base):
+    """One version of a study design: a config edit makes a new row, so data always points
+    at the exact design that produced it."""
+
+    __tablename__ = "studies"
+    __table_args__ = (UniqueConstraint("slug", "content_hash"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    slug: Mapped[str] = mapped_column(String(64), index=True)
+    title: Mapped[str] = mapped_column(String(200))
+    content_hash: Mapped[str] = mapped_column(String(64))
+    config: Mapped[dict[str, Any]] = mapped_column(JSON)
+    is_open: Mapped[bool] = mapped_column(Boolean, default=True)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class Participant(Base):
+    __tablename__ = "participants"
+    __table_args__ = (
+        Index("ix_participants_study_status", "study_id", "status"),
+        Index("ix_participants_external", "study_slug", "external_id"),
+    )
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    public_id: Mapped[str] = mapped_column(String(32), unique=True)  # for exports and admins
+    token_hash: Mapped[str] = mapped_column(String(64), unique=True)  # sha256 of the cookie
+    code: Mapped[str] = mapped_column(String(16), unique=True)  # short, shown to the person
+    study_id: Mapped[int] = mapped_column(ForeignKey("studies.id"))
+    study_slug: Mapped[str] = mapped_column(String(64))
+    external_id: Mapped[str | None] = mapped_column(String(128))
+    recruitment: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    counterbalance_index: Mapped[int] = mapped_column(Integer)
+    condition_order: Mapped[list[Any]] = mapped_column(JSON)
+    map_order: Mapped[list[Any]] = mapped_column(JSON)
+    plan: Mapped[list[Any]] = mapped_column(JSON)  # the flow's pages, fixed at entry
+    page_index: Mapped[int] = mapped_column(Integer, default=0)
+    status: Mapped[str] = mapped_column(String(20))
+    is_bot: Mapped[bool] = mapped_column(Boolean, default=False)
+    is_pilot: Mapped[bool] = mapped_column(Boolean, default=False)
+    user_agent: Mapped[str | None] = mapped_column(String(400))
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    consented_at: Mapped[datetime | None] = mapped_column()
+    completed_at: Mapped[datetime | None] = mapped_column()
+    ended_at: Mapped[datetime | None] = mapped_column()  # withdrawn, declined or timed out
+    last_seen_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+    study: Mapped[Study] = relationship()
+
+
+class Round(Base):
+    __tablename__ = "rounds"
+    __table_args__ = (UniqueConstraint("participant_id", "index"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    participant_id: Mapped[int] = mapped_column(ForeignKey("participants.id"), index=True)
+    index: Mapped[int] = mapped_column(Integer)  # 0.. in the order played
+    kind: Mapped[str] = mapped_column(String(10))  # demo | practice | main
+    main_index: Mapped[int | None] = mapped_column(Integer)  # 0.. among main rounds
+    map_name: Mapped[str] = mapped_column(String(40))
+    condition_id: Mapped[str] = mapped_column(String(40))
+    policy: Mapped[str] = mapped_column(String(30))
+    style: Mapped[str | None] = mapped_column(String(30))
+    policy_settings: Mapped[dict[str, Any]] = mapped_column(JSON)
+    rules: Mapped[dict[str, Any]] = mapped_column(JSON)
+    seed: Mapped[int] = mapped_column(Integer)
+    status: Mapped[str] = mapped_column(String(10), default="playing")  # playing | finished
+    # the live game, so any worker can continue it: the world state and the robot's memory
+    world: Mapped[list[Any]] = mapped_column(JSON)
+    policy_state: Mapped[dict[str, Any]] = mapped_column(JSON)
+    last_seq: Mapped[int] = mapped_column(Integer, default=0)
+    turns: Mapped[int] = mapped_column(Integer, default=0)
+    score: Mapped[float | None] = mapped_column(Float)
+    steps_used: Mapped[int] = mapped_column(Integer, default=0)
+    falls: Mapped[int] = mapped_column(Integer, default=0)
+    detections: Mapped[int] = mapped_column(Integer, default=0)
+    interventions: Mapped[int] = mapped_column(Integer, default=0)
+    reached_goal: Mapped[bool] = mapped_column(Boolean, default=False)
+    started_at: Mapped[datetime] = mapped_column(default=utcnow)
+    finished_at: Mapped[datetime | None] = mapped_column()
+
+
+class Step(Base):
+    """One turn: the human's proposal, the robot's answer, what happened."""
+
+    __tablename__ = "steps"
+    __table_args__ = (UniqueConstraint("round_id", "index"), UniqueConstraint("round_id", "seq"))
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    round_id: Mapped[int] = mapped_column(ForeignKey("rounds.id"), index=True)
+    index: Mapped[int] = mapped_column(Integer)  # turn number in the round, from 0
+    seq: Mapped[int] = mapped_column(Integer)  # the client's sequence number
+    human_action: Mapped[str] = mapped_column(String(20))  # e.g. move_up, detect_left
+    human_response: Mapped[str] = mapped_column(String(20))  # to the previous intervention
+    robot_action: Mapped[str] = mapped_column(String(30))
+    robot_direction: Mapped[str | None] = mapped_column(String(10))
+    robot_message: Mapped[str | None] = mapped_column(Text)
+    explanation: Mapped[str | None] = mapped_column(Text)
+    pos_before: Mapped[int] = mapped_column(Integer)
+    pos_after: Mapped[int] = mapped_column(Integer)
+    fell: Mapped[bool] = mapped_column(Boolean)
+    revealed: Mapped[list[Any]] = mapped_column(JSON)  # cells newly known after the turn
+    reward: Mapped[float] = mapped_column(Float)
+    reward_parts: Mapped[dict[str, Any]] = mapped_column(JSON)
+    steps_after: Mapped[int] = mapped_column(Integer)
+    done: Mapped[bool] = mapped_column(Boolean)
+    received_at: Mapped[datetime] = mapped_column()
+    decided_at: Mapped[datetime] = mapped_column()
+    client_rt_ms: Mapped[float | None] = mapped_column(Float)
+    decision_ms: Mapped[float] = mapped_column(Float)
+    n_sims: Mapped[int | None] = mapped_column(Integer)
+    belief: Mapped[dict[str, Any] | None] = mapped_column(JSON)  # summary of the robot's belief
+    decision_info: Mapped[dict[str, Any]] = mapped_column(JSON)
+    fallback: Mapped[str | None] = mapped_column(String(200))  # why a fallback decided
+    response: Mapped[dict[str, Any]] = mapped_column(JSON)  # what the client got (replays)
+
+
+class QuestionnaireResponse(Base):
+    __tablename__ = "questionnaire_responses"
+    __table_args__ = (UniqueConstraint("participant_id", "instrument", "context", "item_id"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    participant_id: Mapped[int] = mapped_column(ForeignKey("participants.id"), index=True)
+    instrument: Mapped[str] = mapped_column(String(40))
+    context: Mapped[str] = mapped_column(String(20))  # pre_study | round_<n> | post_study
+    round_index: Mapped[int | None] = mapped_column(Integer)
+    item_id: Mapped[str] = mapped_column(String(60))
+    value: Mapped[str] = mapped_column(Text)
+    numeric: Mapped[float | None] = mapped_column(Float)
+    scored: Mapped[float | None] = mapped_column(Float)  # reverse-keyed items reversed
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class Event(Base):
+    __tablename__ = "events"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    participant_id: Mapped[int] = mapped_column(ForeignKey("participants.id"), index=True)
+    kind: Mapped[str] = mapped_column(String(30))
+    page: Mapped[str | None] = mapped_column(String(60))
+    detail: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
+    client_time: Mapped[datetime | None] = mapped_column()
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)

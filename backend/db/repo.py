@@ -1,0 +1,131 @@
+"""Every query the application makes (the service layer never writes SQL itself)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from datetime import datetime
+from typing import Any
+
+from sqlalchemy import func, or_, select, update
+from sqlalchemy.orm import Session
+
+from backend.db.models import Event, Participant, QuestionnaireResponse, Round, Step, Study
+
+ACTIVE_STATUSES = ("started", "consented", "playing", "post_study")
+
+
+# --- studies ----------------------------------------------------------------------------
+def get_or_create_study(session: Session, *, slug: str, title: str, content_hash: str,
+                        config: dict[str, Any], is_open: bool) -> Study:
+    study = session.scalars(select(Study).where(Study.slug == slug,
+                                                Study.content_hash == content_hash)).first()
+    if study is None:
+        study = Study(slug=slug, title=title, content_hash=content_hash, config=config,
+                      is_open=is_open)
+        session.add(study)
+        session.flush()
+    return study
+
+
+def lock_study(session: Session, study_id: int) -> None:
+    """Serialise participant assignment for one study: a no-op write takes SQLite's write
+    lock or PostgreSQL's row lock until the transaction ends."""
+    session.execute(update(Study).where(Study.id == study_id).values(is_open=Study.is_open))
+
+
+def cell_counts(session: Session, study_slug: str, active_since: datetime) -> dict[int, int]:
+    """Participants per counterbalance cell: completed ones plus those active recently."""
+    rows = session.execute(
+        select(Participant.counterbalance_index, func.count())
+        .where(Participant.study_slug == study_slug,
+               or_(Participant.status == "completed",
+                   (Participant.status.in_(ACTIVE_STATUSES))
+                   & (Participant.last_seen_at >= active_since)))
+        .group_by(Participant.counterbalance_index))
+    return {int(cell): int(n) for cell, n in rows}
+
+
+def time_out_idle(session: Session, study_slug: str, idle_since: datetime,
+                  now: datetime) -> int:
+    """Mark participants idle since before ``idle_since`` as timed out (their cell is free)."""
+    result = session.execute(update(Participant).where(
+        Participant.study_slug == study_slug, Participant.status.in_(ACTIVE_STATUSES),
+        Participant.last_seen_at < idle_since).values(status="timed_out", ended_at=now)
+        .execution_options(synchronize_session=False))
+    return int(getattr(result, "rowcount", 0) or 0)
+
+
+def count_participants(session: Session, study_slug: str) -> int:
+    """Everyone who took part or is taking part (declined and withdrawn not counted)."""
+    return int(session.scalar(select(func.count()).select_from(Participant).where(
+        Participant.study_slug == study_slug,
+        Participant.status.in_((*ACTIVE_STATUSES, "completed")))) or 0)
+
+
+def external_id_taken(session: Session, study_slug: str, external_id: str) -> bool:
+    return session.scalar(select(Participant.id).where(
+        Participant.study_slug == study_slug, Participant.external_id == external_id)
+        .limit(1)) is not None
+
+
+# --- participants -------------------------------------------------------------------------
+def participant_by_token_hash(session: Session, token_hash: str) -> Participant | None:
+    return session.scalars(select(Participant).where(Participant.token_hash == token_hash)).first()
+
+
+def code_taken(session: Session, code: str) -> bool:
+    return session.scalar(select(Participant.id).where(Participant.code == code)) is not None
+
+
+# --- rounds and steps ---------------------------------------------------------------------
+def round_at(session: Session, participant_id: int, index: int) -> Round | None:
+    return session.scalars(select(Round).where(Round.participant_id == participant_id,
+                                               Round.index == index)).first()
+
+
+def round_by_id(session: Session, round_id: int) -> Round | None:
+    return session.get(Round, round_id)
+
+
+def rounds_of(session: Session, participant_id: int) -> Sequence[Round]:
+    return session.scalars(select(Round).where(Round.participant_id == participant_id)
+                           .order_by(Round.index)).all()
+
+
+def step_by_seq(session: Session, round_id: int, seq: int) -> Step | None:
+    return session.scalars(select(Step).where(Step.round_id == round_id, Step.seq == seq)).first()
+
+
+def steps_of(session: Session, round_id: int) -> Sequence[Step]:
+    return session.scalars(select(Step).where(Step.round_id == round_id)
+                           .order_by(Step.index)).all()
+
+
+def claim_sequence(session: Session, round_id: int, *, expected: int, new: int) -> bool:
+    """Advance the round's sequence number only if nobody else did: the guard that makes
+    every turn apply exactly once."""
+    result = session.execute(update(Round).where(Round.id == round_id, Round.last_seq == expected)
+                             .values(last_seq=new).execution_options(synchronize_session=False))
+    return bool(getattr(result, "rowcount", 0) == 1)
+
+
+# --- questionnaires and events ------------------------------------------------------------
+def answers_for(session: Session, participant_id: int, instrument: str,
+                context: str) -> Sequence[QuestionnaireResponse]:
+    return session.scalars(select(QuestionnaireResponse).where(
+        QuestionnaireResponse.participant_id == participant_id,
+        QuestionnaireResponse.instrument == instrument,
+        QuestionnaireResponse.context == context)).all()
+
+
+def add_answers(session: Session, rows: Iterable[QuestionnaireResponse]) -> None:
+    session.add_all(list(rows))
+
+
+def add_event(session: Session, event: Event) -> None:
+    session.add(event)
+
+
+def events_of(session: Session, participant_id: int) -> Sequence[Event]:
+    return session.scalars(select(Event).where(Event.participant_id == participant_id)
+                           .order_by(Event.id)).all()

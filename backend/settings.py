@@ -1,0 +1,36 @@
+"""Server settings, read from the environment (prefix ``STUDY_``) or a ``.env`` file.
+
+Every setting has a development default so ``make run`` needs nothing; production sets at least
+``STUDY_DATABASE_URL`` (PostgreSQL: ``postgresql+psycopg://user@host/db``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="STUDY_", env_file=".env", extra="ignore")
+
+    database_url: str = f"sqlite:///{ROOT / 'data' / 'study.db'}"
+    study_dir: Path = ROOT / "study_config"
+    default_study: str = "demo"
+    # planner decisions run in this many worker processes (0: in a thread of this process,
+    # which tests use to stay fast; production keeps >= 1 so searches never share the GIL
+    # with request handling)
+    planner_workers: int = Field(default=1, ge=0, le=64)
+    # a decision that has not come back this long after its own time bound is abandoned and
+    # the fallback policy answers instead
+    decision_grace_s: float = Field(default=2.0, gt=0)
+    cookie_secure: bool = False
+    cookie_name: str = "study_session"
+    echo_sql: bool = False
+
+
+def get_settings() -> Settings:
+    return Settings()

@@ -1,0 +1,165 @@
+"""Robot decisions for live rounds, computed from persisted state in a worker pool.
+
+A ``DecisionRequest`` carries everything a decision needs (the condition's policy settings,
+the map's name, the rules, the world state, the human's proposal, the policy's snapshot and a
+seed), so any worker process, on any host, computes the same decision. ``DecisionPool`` runs
+requests in worker processes with a hard deadline on top of the planner's own time bound: a
+worker that crashes or overruns is abandoned and a safe fallback (no assistance) answers; the
+step records why.
+"""
+
+from __future__ import annotations
+
+import functools
+import random
+import time
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import TimeoutError as FutureTimeout
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from backend.domain.actions import HumanAction, RobotAction
+from backend.domain.grid import GridMap
+from backend.domain.rules import Game, RoundParams, WorldState
+from backend.domain.views import robot_view
+from backend.map_library import load_maps
+from backend.planning.pomcp import PlannerConfig
+from backend.policies.base import NoAssistPolicy, RobotPolicy
+from backend.policies.heuristic import HeuristicPolicy
+from backend.policies.planner import (
+    PlannerPolicy,
+    PlannerPolicyConfig,
+    adversarial_bayes_pomcp,
+    bayes_pomcp,
+    pomcp,
+)
+
+PLANNER_FACTORIES = {"bayes_pomcp": bayes_pomcp, "adv_bayes_pomcp": adversarial_bayes_pomcp,
+                     "pomcp": pomcp}
+NO_EXPLANATION_ACTIONS = (int(RobotAction.NO_ASSIST), int(RobotAction.INTERRUPT),
+                          int(RobotAction.TAKE_CONTROL))
+
+
+@dataclass(frozen=True)
+class DecisionRequest:
+    settings: dict[str, Any]  # the condition: policy, style, planner block
+    map_name: str
+    rules: dict[str, Any]
+    world: tuple[Any, ...]
+    human_action: int
+    policy_state: dict[str, Any]
+    seed: int
+
+
+@dataclass(frozen=True)
+class DecisionResult:
+    action: int
+    info: dict[str, Any]
+    policy_state: dict[str, Any]
+    seconds: float
+    fallback: str | None = None
+    n_sims: int | None = field(default=None)
+
+
+@functools.lru_cache(maxsize=1)
+def _maps() -> dict[str, GridMap]:
+    return load_maps()
+
+
+def grid_for(map_name: str) -> GridMap:
+    return _maps()[map_name]
+
+
+def time_bound(settings: dict[str, Any]) -> float | None:
+    planner = settings.get("planner") or {}
+    bound = planner.get("max_time_s")
+    return float(bound) if bound is not None else None
+
+
+def build_policy(settings: dict[str, Any], grid: GridMap) -> RobotPolicy:
+    """The robot of one condition (a study config's condition block, as a dict)."""
+    policy = settings["policy"]
+    if policy == "no_assist":
+        return NoAssistPolicy()
+    if policy == "heuristic":
+        return HeuristicPolicy(RobotAction[str(settings["style"]).upper()])
+    if policy in PLANNER_FACTORIES:
+        planner = settings.get("planner") or {}
+        search = PlannerConfig(n_sims=int(planner.get("n_sims", 100)),
+                               max_time_s=time_bound(settings))
+        knowledge = planner.get("robot_knowledge", "robot")
+        config: PlannerPolicyConfig = PLANNER_FACTORIES[policy](search, robot_knowledge=knowledge)
+        if not planner.get("explain", True):
+            config = replace(config, robot_actions=NO_EXPLANATION_ACTIONS)
+        return PlannerPolicy(config, true_map=grid if knowledge == "true_map" else None)
+    raise ValueError(f"unknown policy {policy!r}")
+
+
+def compute_decision(request: DecisionRequest) -> DecisionResult:
+    """One robot decision (runs in a worker process)."""
+    start = time.perf_counter()
+    grid = grid_for(request.map_name)
+    game = Game(grid, RoundParams(**request.rules))
+    world = WorldState(*request.world)
+    policy = build_policy(request.settings, grid)
+    policy.restore(request.policy_state)
+    view = robot_view(game, world, HumanAction(request.human_action))
+    decision = policy.decide(view, random.Random(request.seed))
+    info = dict(decision.info)
+    n_sims = info.get("n_sims")
+    return DecisionResult(action=int(decision.action), info=info,
+                          policy_state=policy.snapshot(),
+                          seconds=time.perf_counter() - start,
+                          n_sims=int(n_sims) if isinstance(n_sims, int) else None)
+
+
+def fallback_decision(request: DecisionRequest, reason: str, seconds: float) -> DecisionResult:
+    """No assistance, the policy's memory unchanged: the safe answer when a worker fails."""
+    return DecisionResult(action=int(RobotAction.NO_ASSIST), info={"searched": False},
+                          policy_state=request.policy_state, seconds=seconds, fallback=reason)
+
+
+class DecisionPool:
+    """Worker processes for robot decisions (``workers=0``: compute in the calling thread,
+    which the tests use; the request handlers already run outside the event loop)."""
+
+    def __init__(self, workers: int, *, grace_s: float = 2.0) -> None:
+        self.workers = workers
+        self.grace_s = grace_s
+        self._pool: ProcessPoolExecutor | None = None
+
+    def _executor(self) -> ProcessPoolExecutor:
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(max_workers=self.workers)
+        return self._pool
+
+    def decide(self, request: DecisionRequest) -> DecisionResult:
+        start = time.perf_counter()
+        if self.workers == 0:
+            return compute_decision(request)
+        bound = time_bound(request.settings)
+        deadline = (bound if bound is not None else 5.0) + self.grace_s
+        try:
+            future: Future[DecisionResult] = self._executor().submit(compute_decision, request)
+            return future.result(timeout=deadline)
+        except FutureTimeout:
+            self._restart()  # the stuck worker would hold a slot forever
+            return fallback_decision(request, f"decision exceeded {deadline:.1f} s",
+                                     time.perf_counter() - start)
+        except BrokenProcessPool:
+            self._restart()
+            return fallback_decision(request, "decision worker died",
+                                     time.perf_counter() - start)
+
+    def _restart(self) -> None:
+        pool, self._pool = self._pool, None
+        if pool is not None:
+            for process in list(getattr(pool, "_processes", {}).values()):
+                process.kill()
+            pool.shutdown(wait=False, cancel_futures=True)
+
+    def close(self) -> None:
+        pool, self._pool = self._pool, None
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)

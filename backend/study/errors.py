@@ -1,0 +1,80 @@
+"""Errors raised by the study package (configuration, questionnaires, participant flow).
+
+StudyError              base: ``code`` (machine-readable, snake_case) and ``detail`` (JSON-able)
+├── ConfigError         a study or instrument file is unusable; the message names file, field, fix
+├── AnswersInvalid      questionnaire answers refused; ``detail`` is ``{item_id: message}``
+├── NotFound            a study, participant, round or condition does not exist
+├── Conflict            the request does not fit the current state (wrong flow step, stale
+│                       sequence number); ``detail`` can carry the current step
+├── Forbidden           the caller may not do this (wrong participant token, repeat entry)
+├── StudyClosed         the study does not accept participants now (closed or full)
+└── InvalidRequest      the request itself is malformed
+
+Each is a distinct class so the web layer can map them to HTTP statuses one to one; the
+``code`` lets a client tell finer cases apart without parsing the message.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+
+class StudyError(Exception):
+    """Base class of every error the study package raises on purpose."""
+
+    default_code: ClassVar[str] = "study_error"
+
+    def __init__(self, message: str, *, code: str | None = None, detail: Any = None) -> None:
+        super().__init__(message)
+        self.message = message
+        self.code: str = code if code is not None else self.default_code
+        self.detail: Any = detail
+
+    def as_dict(self) -> dict[str, Any]:
+        """The error as a JSON-able body: ``{"code", "message", "detail"}``."""
+        return {"code": self.code, "message": self.message, "detail": self.detail}
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.message!r}, code={self.code!r})"
+
+
+class ConfigError(StudyError):
+    """A study configuration or instrument file is invalid or cannot be read."""
+
+    default_code = "config_error"
+
+
+class AnswersInvalid(StudyError):
+    """Questionnaire answers were refused; ``detail`` maps each bad item id to a message."""
+
+    default_code = "answers_invalid"
+
+
+class NotFound(StudyError):
+    """The thing asked for does not exist."""
+
+    default_code = "not_found"
+
+
+class Conflict(StudyError):
+    """The request is valid in itself but not in the current state."""
+
+    default_code = "conflict"
+
+
+class Forbidden(StudyError):
+    """The caller is not allowed to do this."""
+
+    default_code = "forbidden"
+
+
+class StudyClosed(StudyError):
+    """The study is not accepting participants."""
+
+    default_code = "study_closed"
+
+
+class InvalidRequest(StudyError):
+    """The request is malformed (bad parameters, wrong shape)."""
+
+    default_code = "invalid_request"

@@ -1,0 +1,80 @@
+# The paper's data collection study (Study 1): a 1x5 within-subjects design comparing the
+# robot's intervention styles. Every robot except the baseline runs the same heuristic (when
+# to intervene); only how it intervenes differs. Two rounds per condition on ten different
+# 8x8 maps, after a demo round and three practice rounds, as in the paper.
+slug: data_collection
+title: "Working with a robot helper"
+description: >
+  In this study you guide a robot across a frozen lake to a goal, together with five different
+  robot helpers. Some of the ice is slippery and you cannot see all of it; each robot knows
+  some things you do not, and can be wrong too. You will play a demo round, three practice
+  rounds and ten short rounds, and answer a few questions after each round.
+estimated_minutes: 45
+open: true
+pilot: false
+max_participants: 30
+active_cutoff_minutes: 60
+allow_repeat_participation: false
+
+recruitment:
+  params: [PROLIFIC_PID, STUDY_ID, SESSION_ID]
+  participant_id_param: PROLIFIC_PID
+
+completion:
+  code: "DATACOLL24"   # replace with the recruitment platform's completion code
+  redirect_url: "https://app.prolific.com/submissions/complete?cc={completion_code}"
+
+consent:
+  text: |
+    You are invited to take part in a research study on how people work with robots that can
+    step in while they make decisions. You will play rounds of a grid game in which you steer
+    a robot to a goal, and answer questionnaires about yourself and about each robot.
+
+    Taking part is voluntary. You may stop at any time by closing the page; data from
+    unfinished sessions is kept only as an incomplete record. Your moves and answers are
+    stored under a random code, never with your name. The results will be published only in
+    aggregate form.
+
+    By continuing you confirm that you are at least 18 years old, have read this information
+    and agree to take part.
+
+rules:              # the paper's values for its user studies
+  max_steps: 80
+  alpha: 10
+  rho: 2
+  kappa: 30
+  detection_steps: 2
+  interruption_steps: 1
+  sensor_limit: null   # Study 1 did not limit the sensor
+
+# Labels are neutral letters; participants never see the condition names.
+conditions:
+  - {id: no_assist, label: "Robot A", policy: no_assist}
+  - {id: interrupt, label: "Robot B", policy: heuristic, style: interrupt}
+  - {id: take_control, label: "Robot C", policy: heuristic, style: take_control}
+  - {id: interrupt_explain, label: "Robot D", policy: heuristic, style: interrupt_explain}
+  - {id: take_control_explain, label: "Robot E", policy: heuristic, style: take_control_explain}
+
+rounds_per_condition: 2
+counterbalance: latin_square   # Williams design: 5 conditions give 10 balanced orders
+
+maps:
+  # MAP0 is the demo map and MAP1..MAP3 the practice maps; the other ten are the main rounds.
+  pool: [MAP4, MAP5, MAP6, MAP7, MAP8, MAP9, MAP10, MAP11, MAP12, MAP13]
+  assignment: random   # the paper randomised map assignment to avoid map-related bias
+  allow_reuse: false
+
+demo:
+  map: MAP0
+  condition: {id: demo_robot, label: "Demo robot", policy: heuristic, style: interrupt_explain}
+
+practice:   # practice without robot help, so no study condition is seen before the others
+  - {map: MAP1, condition: {id: practice_robot, label: "Practice robot", policy: no_assist}}
+  - {map: MAP2, condition: {id: practice_robot, label: "Practice robot", policy: no_assist}}
+  - {map: MAP3, condition: {id: practice_robot, label: "Practice robot", policy: no_assist}}
+
+questionnaires:
+  # The paper also gave a 50-item personality scale before the study; it is not shipped here.
+  pre_study: [demographics, nars]
+  post_round: [trust, likeability, willingness]
+  post_study_ranking: true

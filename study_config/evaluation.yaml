@@ -1,0 +1,104 @@
+# The paper's evaluation study (Study 2): a 1x3 within-subjects comparison of robot policies,
+# two rounds each on six different 8x8 maps, with the sensor limited to 5 uses per round so
+# that participants have to rely on the robot.
+#
+# The heuristic baseline uses take_control_explain. In Study 1 the take-control robots gave
+# the highest team reward, and H2A compares team reward, so this is the strongest heuristic
+# to beat; with explanations it can also say why it stepped in, as the planners can.
+# (interrupt_explain was the style participants preferred most; swap the style to compare
+# against that instead.)
+#
+# Equal decision time: the paper made the run time of all policies identical. Every robot
+# answers after min_decision_time_s (the heuristic is padded up to it), and the planners
+# search for max_time_s with an n_sims far beyond what fits in that time, so the time bound
+# (not the simulation count) ends every search.
+slug: evaluation
+title: "Working with a robot helper (part 2)"
+description: >
+  In this study you guide a robot across a frozen lake to a goal, together with three
+  different robot helpers. Some of the ice is slippery and you cannot see all of it; each
+  robot knows some things you do not, and can be wrong too. Your sensor can check a nearby
+  cell only five times per round. You will play a demo round, three practice rounds and six
+  short rounds, and answer a few questions after each round.
+estimated_minutes: 40
+open: true
+pilot: false
+max_participants: 28
+active_cutoff_minutes: 60
+allow_repeat_participation: false
+
+recruitment:
+  params: [PROLIFIC_PID, STUDY_ID, SESSION_ID]
+  participant_id_param: PROLIFIC_PID
+
+completion:
+  code: "EVAL24"   # replace with the recruitment platform's completion code
+  redirect_url: "https://app.prolific.com/submissions/complete?cc={completion_code}"
+
+consent:
+  text: |
+    You are invited to take part in a research study on how people work with robots that can
+    step in while they make decisions. You will play rounds of a grid game in which you steer
+    a robot to a goal, and answer questionnaires about yourself and about each robot.
+
+    Taking part is voluntary. You may stop at any time by closing the page; data from
+    unfinished sessions is kept only as an incomplete record. Your moves and answers are
+    stored under a random code, never with your name. The results will be published only in
+    aggregate form.
+
+    By continuing you confirm that you are at least 18 years old, have read this information
+    and agree to take part.
+
+rules:
+  max_steps: 80
+  alpha: 10
+  rho: 2
+  kappa: 30
+  detection_steps: 2
+  interruption_steps: 1
+  sensor_limit: 5
+
+conditions:
+  - id: heuristic
+    label: "Robot A"
+    policy: heuristic
+    style: take_control_explain
+    min_decision_time_s: 1.0
+  - id: bayes_pomcp
+    label: "Robot B"
+    policy: bayes_pomcp
+    min_decision_time_s: 1.0
+    planner: &planner
+      n_sims: 1000000
+      max_time_s: 1.0
+      robot_knowledge: robot
+      explain: true
+  - id: adv_bayes_pomcp
+    label: "Robot C"
+    policy: adv_bayes_pomcp
+    min_decision_time_s: 1.0
+    planner: *planner
+
+rounds_per_condition: 2
+counterbalance: latin_square   # for 3 conditions the Williams design is all 6 orders
+
+maps:
+  # Six of Study 1's ten main maps (the paper used "a subset"): the five maps of the
+  # simulation experiments plus MAP8. MAP0 stays the demo map and MAP1..MAP3 the practice maps.
+  pool: [MAP4, MAP5, MAP7, MAP8, MAP10, MAP12]
+  assignment: random
+  allow_reuse: false
+
+demo:
+  map: MAP0
+  condition: {id: demo_robot, label: "Demo robot", policy: heuristic, style: interrupt_explain}
+
+practice:
+  - {map: MAP1, condition: {id: practice_robot, label: "Practice robot", policy: no_assist}}
+  - {map: MAP2, condition: {id: practice_robot, label: "Practice robot", policy: no_assist}}
+  - {map: MAP3, condition: {id: practice_robot, label: "Practice robot", policy: no_assist}}
+
+questionnaires:
+  pre_study: [demographics, nars]
+  post_round: [trust, likeability, willingness]
+  post_study_ranking: true

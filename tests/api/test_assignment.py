@@ -1,0 +1,91 @@
+"""Counterbalanced assignment stays balanced when participants arrive at the same moment."""
+
+from __future__ import annotations
+
+import shutil
+import threading
+from collections import Counter
+from datetime import UTC, datetime, timedelta
+from pathlib import Path
+from typing import Any
+
+from fastapi.testclient import TestClient
+from sqlalchemy import select, update
+
+from backend.api.app import create_app
+from backend.db.models import Participant
+from backend.study import flow
+
+
+def _cells(client: TestClient) -> Counter[int]:
+    with client.app.state.study.sessions() as session:  # type: ignore[attr-defined]
+        return Counter(session.scalars(select(Participant.counterbalance_index)).all())
+
+
+def test_parallel_arrivals_fill_the_cells_evenly(client: TestClient) -> None:
+    n_cells = 2  # demo: two conditions, a Williams square of two orders
+    arrivals = 4 * n_cells
+    barrier = threading.Barrier(arrivals)
+    errors: list[BaseException] = []
+
+    def arrive(i: int) -> None:
+        try:
+            barrier.wait()
+            reply = client.post("/api/v1/studies/demo/participants",
+                                json={"recruitment": {"PROLIFIC_PID": f"p{i}"}})
+            assert reply.status_code == 201, reply.text
+        except BaseException as error:  # reported below
+            errors.append(error)
+
+    threads = [threading.Thread(target=arrive, args=(i,)) for i in range(arrivals)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert not errors, errors
+    assert _cells(client) == Counter({0: 4, 1: 4})
+
+
+def test_abandoned_participants_free_their_cell(client: TestClient) -> None:
+    state = client.app.state.study  # type: ignore[attr-defined]
+    ctx = state.studies["demo"]
+    with state.sessions.begin() as session:
+        first, _ = flow.enter(session, ctx, {}, user_agent=None)
+        first_cell = first.counterbalance_index
+    with state.sessions.begin() as session:  # the first one walked away long ago
+        session.execute(update(Participant).values(
+            last_seen_at=datetime.now(UTC) - timedelta(minutes=ctx.config.active_cutoff_minutes
+                                                       + 5)))
+    with state.sessions.begin() as session:
+        second, _ = flow.enter(session, ctx, {}, user_agent=None)
+        assert second.counterbalance_index == first_cell
+
+
+def test_a_full_or_closed_study_turns_newcomers_away(settings: Any, tmp_path: Path) -> None:
+    studies = tmp_path / "studies"
+    shutil.copytree(settings.study_dir, studies)
+    demo = studies / "demo.yaml"
+    demo.write_text(demo.read_text().replace("max_participants: null", "max_participants: 1"))
+    closed = (studies / "demo.yaml").read_text().replace("slug: demo", "slug: shut").replace(
+        "open: true", "open: false")
+    (studies / "shut.yaml").write_text(closed)
+    with TestClient(create_app(settings.model_copy(update={"study_dir": studies}))) as client:
+        assert client.post("/api/v1/studies/demo/participants", json={}).status_code == 201
+        full = client.post("/api/v1/studies/demo/participants", json={})
+        assert full.status_code == 403 and full.json()["error"] == "study_full"
+        shut = client.post("/api/v1/studies/shut/participants", json={})
+        assert shut.status_code == 403 and shut.json()["error"] == "study_closed"
+        with client.app.state.study.sessions() as session:  # type: ignore[attr-defined]
+            assert len(session.scalars(select(Participant)).all()) == 1
+
+
+def test_a_timed_out_participant_has_ended(client: TestClient) -> None:
+    first = client.post("/api/v1/studies/demo/participants", json={}).json()["token"]
+    state = client.app.state.study  # type: ignore[attr-defined]
+    with state.sessions.begin() as session:
+        session.execute(update(Participant).values(
+            last_seen_at=datetime.now(UTC) - timedelta(days=1)))
+    client.post("/api/v1/studies/demo/participants", json={})
+    late = client.post("/api/v1/me/consent", json={"agree": True},
+                       headers={"Authorization": f"Bearer {first}"})
+    assert late.status_code == 409 and late.json()["detail"] == {"status": "timed_out"}

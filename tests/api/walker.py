@@ -1,0 +1,102 @@
+"""Walk one participant through a whole study over the HTTP API (what a careful human does)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi.testclient import TestClient
+
+from backend.domain.grid import Direction
+
+STEP = {Direction.UP: (-1, 0), Direction.RIGHT: (0, 1), Direction.DOWN: (1, 0),
+        Direction.LEFT: (0, -1)}
+
+
+def valid_answers(instrument: dict[str, Any]) -> dict[str, Any]:
+    answers: dict[str, Any] = {}
+    for item in instrument["items"]:
+        kind = item["type"]
+        if kind in ("likert", "semantic_differential"):
+            answers[item["id"]] = item["points"]
+        elif kind == "single_choice":
+            answers[item["id"]] = item["options"][0]["value"]
+        elif kind == "number":
+            answers[item["id"]] = item.get("min") if item.get("min") is not None else 30
+        else:
+            answers[item["id"]] = "no comment"
+    return answers
+
+
+def greedy_move(board: dict[str, Any]) -> tuple[str, str]:
+    """A move that gets closer to the goal when one does (and is legal), else any legal move."""
+    cols = board["cols"]
+    pos, goal = board["position"], board["goal"]
+    r, c = divmod(pos, cols)
+    gr, gc = divmod(goal, cols)
+    legal = [a for a in board["legal_actions"] if a.startswith("move_")]
+    avoid = set(board["holes"]) | set(board["believed_slippery"])
+    ranked = []
+    for name in legal:
+        d = Direction[name.removeprefix("move_").upper()]
+        dr, dc = STEP[d]
+        cell = (r + dr) * cols + (c + dc)
+        distance = abs(r + dr - gr) + abs(c + dc - gc)
+        ranked.append((cell in avoid, distance, name))
+    ranked.sort()
+    return "move", ranked[0][2].removeprefix("move_")
+
+
+def play_round(client: TestClient, page: dict[str, Any], headers: dict[str, str],
+               max_turns: int = 200) -> dict[str, Any]:
+    board = page["board"]
+    seq = board["next_seq"]
+    for _ in range(max_turns):
+        if board["done"]:
+            break
+        action, direction = greedy_move(board)
+        reply = client.post(f"/api/v1/rounds/{board['round_id']}/actions", headers=headers,
+                            json={"seq": seq, "action": action, "direction": direction,
+                                  "client_rt_ms": 420.0})
+        assert reply.status_code == 200, reply.text
+        board = reply.json()["board"]
+        seq += 1
+    assert board["done"]
+    return board
+
+
+def walk(client: TestClient, slug: str, recruitment: dict[str, str] | None = None,
+         ) -> tuple[dict[str, Any], dict[str, str], list[dict[str, Any]]]:
+    """Enter, then answer every page until completion; returns the completion page, the auth
+    headers and every page body seen."""
+    entry = client.post(f"/api/v1/studies/{slug}/participants",
+                        json={"recruitment": recruitment or {}})
+    assert entry.status_code == 201, entry.text
+    headers = {"Authorization": f"Bearer {entry.json()['token']}"}
+    page = entry.json()["page"]
+    seen = [page]
+    for _ in range(200):
+        kind = page["kind"]
+        if kind == "complete":
+            return page, headers, seen
+        if kind == "consent":
+            reply = client.post("/api/v1/me/consent", json={"agree": True}, headers=headers)
+        elif kind == "questionnaire":
+            instrument = page["instrument"]
+            reply = client.post(f"/api/v1/me/questionnaires/{instrument['id']}",
+                                json={"answers": valid_answers(instrument)}, headers=headers)
+        elif kind in ("instructions",):
+            reply = client.post("/api/v1/me/continue", headers=headers)
+        elif kind == "round":
+            final = play_round(client, page, headers)
+            seen.append({"kind": "round_end", "board": final})
+            reply = client.post("/api/v1/me/continue", headers=headers)
+        elif kind == "ranking":
+            ids = [c["id"] for c in page["conditions"]]
+            reply = client.post("/api/v1/me/ranking", json={"ranking": ids[::-1]},
+                                headers=headers)
+        else:
+            raise AssertionError(f"unexpected page {kind}")
+        assert reply.status_code == 200, reply.text
+        page = reply.json()
+        seen.append(page)
+    raise AssertionError("the study never completed")
