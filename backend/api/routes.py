@@ -10,7 +10,7 @@ from fastapi.responses import RedirectResponse
 
 from backend.api import schemas
 from backend.api.deps import CurrentParticipant, DbSession, study_of
-from backend.study import flow
+from backend.study import flow, game
 from backend.study.errors import NotFound
 
 router = APIRouter()
@@ -130,11 +130,18 @@ def event(body: schemas.EventRequest, session: DbSession,
     return Response(status_code=204)
 
 
+@router.post("/api/v1/me/round", tags=["game"])
+def start_round(request: Request, session: DbSession,
+                participant: CurrentParticipant) -> dict[str, Any]:
+    """Start the current round (idempotent: a started round is returned as it stands)."""
+    page = flow.expect(participant, "round")
+    round_ = flow.start_round(session, study_of(request, participant), participant, page)
+    return game.board(round_)
+
+
 @router.get("/api/v1/rounds/{round_id}", tags=["game"])
 def round_state(round_id: int, session: DbSession,
                 participant: CurrentParticipant) -> dict[str, Any]:
-    from backend.study import game
-
     return game.board(flow.round_for_participant(session, participant, round_id))
 
 

@@ -38,7 +38,7 @@ def test_a_participant_completes_the_demo_study(client: TestClient) -> None:
     done, headers, seen = walk(client, "demo", {"PROLIFIC_PID": "pid-1", "STUDY_ID": "s1"})
     assert done["completion_code"]
     assert done["redirect_url"] is None or done["completion_code"] in done["redirect_url"]
-    kinds = [p["kind"] for p in seen]
+    kinds = [p["kind"] for p in seen if "kind" in p]
     assert kinds[0] == "consent" and kinds[-1] == "complete"
     assert "ranking" in kinds and "instructions" in kinds
     with sessions(client)() as session:

@@ -47,7 +47,8 @@ def greedy_move(board: dict[str, Any]) -> tuple[str, str]:
 
 
 def play_round(client: TestClient, page: dict[str, Any], headers: dict[str, str],
-               max_turns: int = 200) -> dict[str, Any]:
+               max_turns: int = 200, log: list[dict[str, Any]] | None = None,
+               ) -> dict[str, Any]:
     board = page["board"]
     seq = board["next_seq"]
     for _ in range(max_turns):
@@ -59,6 +60,8 @@ def play_round(client: TestClient, page: dict[str, Any], headers: dict[str, str]
                                   "client_rt_ms": 420.0})
         assert reply.status_code == 200, reply.text
         board = reply.json()["board"]
+        if log is not None:
+            log.append(reply.json())
         seq += 1
     assert board["done"]
     return board
@@ -87,8 +90,10 @@ def walk(client: TestClient, slug: str, recruitment: dict[str, str] | None = Non
         elif kind in ("instructions",):
             reply = client.post("/api/v1/me/continue", headers=headers)
         elif kind == "round":
-            final = play_round(client, page, headers)
+            final = play_round(client, page, headers, log=seen)
             seen.append({"kind": "round_end", "board": final})
+            started = client.post("/api/v1/me/round", headers=headers)
+            assert started.status_code == 200 and started.json() == final
             reply = client.post("/api/v1/me/continue", headers=headers)
         elif kind == "ranking":
             ids = [c["id"] for c in page["conditions"]]
