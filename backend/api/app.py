@@ -13,10 +13,11 @@ from contextlib import asynccontextmanager
 from dataclasses import dataclass, field
 
 from fastapi import FastAPI
+from fastapi.staticfiles import StaticFiles
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
-from backend.api import errors
+from backend.api import errors, pages
 from backend.api.routes import router
 from backend.db import repo
 from backend.db.engine import make_engine, migrate, session_factory
@@ -83,6 +84,8 @@ def create_app(settings: Settings | None = None, *, auto_migrate: bool = True) -
     app.state.study = state
     errors.install(app)
     app.include_router(router)
+    app.include_router(pages.router)
+    app.mount("/static", StaticFiles(directory=pages.FRONTEND / "static"), name="static")
 
     @app.get("/", tags=["meta"])
     def index() -> dict[str, object]:

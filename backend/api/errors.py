@@ -10,6 +10,7 @@ from typing import Any
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from sqlalchemy.exc import IntegrityError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from backend.study.errors import (
@@ -66,6 +67,13 @@ def install(app: FastAPI) -> None:
             error.status_code, "http_error")
         return JSONResponse(error_body(code, str(error.detail)), status_code=error.status_code,
                             headers=getattr(error, "headers", None))
+
+    @app.exception_handler(IntegrityError)
+    async def duplicate(_: Request, error: IntegrityError) -> JSONResponse:
+        # only reachable through a race the flow's guards did not catch: nothing was applied
+        log.warning("integrity error answered as a conflict: %s", error.orig)
+        return JSONResponse(error_body("conflict", "this request clashed with another one; "
+                                       "reload to see the current state"), status_code=409)
 
     @app.exception_handler(Exception)
     async def unexpected(request: Request, error: Exception) -> JSONResponse:

@@ -6,7 +6,6 @@ from __future__ import annotations
 from typing import Any
 
 from fastapi import APIRouter, Request, Response
-from fastapi.responses import RedirectResponse
 
 from backend.api import schemas
 from backend.api.deps import CurrentParticipant, DbSession, study_of
@@ -60,25 +59,6 @@ def enter(slug: str, body: schemas.EntryRequest, request: Request, response: Res
                                  page=_page(request, session, participant))
 
 
-@router.get("/study/{slug}", tags=["links"])
-def entry_link(slug: str, request: Request, session: DbSession) -> RedirectResponse:
-    """The link given to recruitment platforms: captures e.g. ?PROLIFIC_PID=... and starts."""
-    _, token = flow.enter(session, _context(request, slug),
-                          dict(request.query_params),
-                          user_agent=request.headers.get("user-agent"))
-    response = RedirectResponse("/api/v1/me", status_code=303)
-    _set_cookie(request, response, token)
-    return response
-
-
-@router.get("/resume/{token}", name="resume", tags=["links"])
-def resume(token: str, request: Request) -> RedirectResponse:
-    """A resumable link: restores the session cookie and goes to the current step."""
-    response = RedirectResponse("/api/v1/me", status_code=303)
-    _set_cookie(request, response, token)
-    return response
-
-
 @router.get("/api/v1/me", response_model=schemas.PageResponse, tags=["participant"])
 def me(request: Request, session: DbSession, participant: CurrentParticipant) -> dict[str, Any]:
     """Where the participant is and what that page shows (starting a round if it is one)."""
@@ -89,7 +69,7 @@ def me(request: Request, session: DbSession, participant: CurrentParticipant) ->
 @router.post("/api/v1/me/consent", response_model=schemas.PageResponse, tags=["participant"])
 def consent(body: schemas.ConsentRequest, request: Request, session: DbSession,
             participant: CurrentParticipant) -> dict[str, Any]:
-    flow.consent(participant, body.agree)
+    flow.consent(session, participant, body.agree)
     return _page(request, session, participant)
 
 

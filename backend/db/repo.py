@@ -77,6 +77,15 @@ def code_taken(session: Session, code: str) -> bool:
     return session.scalar(select(Participant.id).where(Participant.code == code)) is not None
 
 
+def claim_page(session: Session, participant_id: int, *, expected: int, new: int) -> bool:
+    """Move a participant on from page ``expected`` only if nobody else did (a double click
+    or a duplicated request cannot submit one page twice)."""
+    result = session.execute(update(Participant).where(
+        Participant.id == participant_id, Participant.page_index == expected)
+        .values(page_index=new).execution_options(synchronize_session=False))
+    return bool(getattr(result, "rowcount", 0) == 1)
+
+
 # --- rounds and steps ---------------------------------------------------------------------
 def round_at(session: Session, participant_id: int, index: int) -> Round | None:
     return session.scalars(select(Round).where(Round.participant_id == participant_id,

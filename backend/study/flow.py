@@ -221,8 +221,14 @@ def play(session: Session, ctx: StudyContext, participant: Participant, round_id
 
 
 # --- page actions ---------------------------------------------------------------------------
-def _advance(participant: Participant) -> None:
-    participant.page_index = min(participant.page_index + 1, len(participant.plan) - 1)
+def _advance(session: Session, participant: Participant) -> None:
+    """Go to the next page; the guarded update makes a duplicate submission a conflict, and it
+    runs before anything else is written."""
+    new = min(participant.page_index + 1, len(participant.plan) - 1)
+    if not repo.claim_page(session, participant.id, expected=participant.page_index, new=new):
+        raise Conflict("this step was already submitted", code="wrong_page",
+                       detail={"current": "changed"})
+    participant.page_index = new
     kind = current_page(participant)["kind"]
     if kind == "ranking":
         participant.status = "post_study"
@@ -231,7 +237,7 @@ def _advance(participant: Participant) -> None:
         participant.completed_at = _now()
 
 
-def consent(participant: Participant, agree: bool) -> None:
+def consent(session: Session, participant: Participant, agree: bool) -> None:
     expect(participant, "consent")
     touch(participant)
     if not agree:  # nothing else is kept: the external id stays only to refuse a second entry
@@ -240,9 +246,9 @@ def consent(participant: Participant, agree: bool) -> None:
         participant.user_agent = None
         participant.ended_at = _now()
         return
+    _advance(session, participant)
     participant.status = "consented"
     participant.consented_at = _now()
-    _advance(participant)
 
 
 def submit_questionnaire(session: Session, ctx: StudyContext, participant: Participant,
@@ -253,13 +259,13 @@ def submit_questionnaire(session: Session, ctx: StudyContext, participant: Parti
                        detail={"current": "questionnaire", "instrument": page["instrument"]})
     valid = validate_answers(ctx.instruments[instrument_id], answers)
     touch(participant)
+    _advance(session, participant)
     repo.add_answers(session, (
         QuestionnaireResponse(participant_id=participant.id, instrument=instrument_id,
                               context=page["context"], round_index=page["round_index"],
                               item_id=item, value=answer.raw, numeric=answer.numeric,
                               scored=answer.scored)
         for item, answer in valid.items()))
-    _advance(participant)
 
 
 def continue_(session: Session, participant: Participant) -> None:
@@ -277,19 +283,19 @@ def continue_(session: Session, participant: Participant) -> None:
         raise Conflict(f"the current step ({page['kind']}) needs its own answer",
                        code="wrong_page", detail={"current": page["kind"]})
     touch(participant)
-    _advance(participant)
+    _advance(session, participant)
 
 
 def submit_ranking(session: Session, participant: Participant, ranking: list[str]) -> None:
     page = expect(participant, "ranking")
     ordered = validate_ranking(ranking, page["conditions"])
     touch(participant)
+    _advance(session, participant)
     repo.add_answers(session, (
         QuestionnaireResponse(participant_id=participant.id, instrument="ranking",
                               context="post_study", round_index=None, item_id=condition,
                               value=str(rank), numeric=float(rank), scored=float(rank))
         for rank, condition in enumerate(ordered, start=1)))
-    _advance(participant)
 
 
 def withdraw(participant: Participant) -> None:

@@ -76,9 +76,12 @@ def test_two_copies_of_one_move_sent_at_once_apply_once(client: TestClient) -> N
 
 def test_the_entry_link_captures_recruitment_ids_and_the_resume_link_signs_in(
         client: TestClient) -> None:
-    reply = client.get("/study/demo?PROLIFIC_PID=abc&STUDY_ID=s&SESSION_ID=q&evil=1",
-                       follow_redirects=False)
-    assert reply.status_code == 303 and reply.headers["location"] == "/api/v1/me"
+    welcome = client.get("/study/demo?PROLIFIC_PID=abc&STUDY_ID=s&SESSION_ID=q&evil=1")
+    assert welcome.status_code == 200 and "text/html" in welcome.headers["content-type"]
+    reply = client.post("/study/demo/start", follow_redirects=False,
+                        data={"PROLIFIC_PID": "abc", "STUDY_ID": "s", "SESSION_ID": "q",
+                              "evil": "1"})
+    assert reply.status_code == 303 and reply.headers["location"] == "/play"
     cookie = reply.cookies.get("study_session")
     assert cookie and "httponly" in reply.headers["set-cookie"].lower()
     with sessions(client)() as session:
@@ -87,10 +90,13 @@ def test_the_entry_link_captures_recruitment_ids_and_the_resume_link_signs_in(
                                            "SESSION_ID": "q"}
         assert participant.external_id == "abc"
     client.cookies.clear()
-    resumed = client.get(f"/resume/{cookie}", follow_redirects=True)
-    assert resumed.status_code == 200 and resumed.json()["kind"] == "consent"
-    too_long = client.get("/study/demo?PROLIFIC_PID=" + "x" * 500, follow_redirects=False)
-    assert too_long.status_code == 422
+    resumed = client.get(f"/resume/{cookie}", follow_redirects=False)
+    assert resumed.status_code == 303 and resumed.headers["location"] == "/play"
+    assert client.get("/api/v1/me").json()["kind"] == "consent"
+    client.cookies.clear()
+    too_long = client.post("/study/demo/start", data={"PROLIFIC_PID": "x" * 500},
+                           follow_redirects=False)
+    assert too_long.status_code == 422 and "printable" in too_long.text
 
 
 def test_events_are_logged_and_withdrawal_ends_participation(client: TestClient) -> None:
@@ -135,3 +141,32 @@ def test_a_changed_study_file_does_not_disturb_running_participants(
         with second.app.state.study.sessions() as session:  # type: ignore[attr-defined]
             ids = session.scalars(select(Participant.study_id).order_by(Participant.id)).all()
         assert ids[0] != ids[1]  # the newcomer gets the new version, the first keeps the old
+
+
+def test_a_double_submitted_questionnaire_is_stored_once(client: TestClient) -> None:
+    headers = _enter(client)
+    page = client.post("/api/v1/me/consent", json={"agree": True}, headers=headers).json()
+    instrument = page["instrument"]
+    from tests.api.walker import valid_answers
+
+    replies: list[Any] = []
+    barrier = threading.Barrier(3)
+
+    def submit() -> None:
+        barrier.wait()
+        replies.append(client.post(f"/api/v1/me/questionnaires/{instrument['id']}",
+                                   json={"answers": valid_answers(instrument)},
+                                   headers=headers))
+
+    threads = [threading.Thread(target=submit) for _ in range(3)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    assert sorted(r.status_code for r in replies) == [200, 409, 409], [r.text for r in replies]
+    with sessions(client)() as session:
+        from backend.db.models import QuestionnaireResponse
+
+        stored = session.scalars(select(QuestionnaireResponse)).all()
+        assert len(stored) == len({a.item_id for a in stored}) > 0
+    assert client.get("/api/v1/me", headers=headers).json()["kind"] == "instructions"

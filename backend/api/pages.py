@@ -1,0 +1,125 @@
+"""Server-rendered participant pages (Jinja2). ``/play`` always renders the participant's
+current step, so any old link or a reload lands where they are; the page's JavaScript talks
+to the JSON API and comes back to ``/play`` after each step."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from fastapi import APIRouter, Request
+from fastapi.responses import HTMLResponse, RedirectResponse, Response
+from fastapi.templating import Jinja2Templates
+from starlette.concurrency import run_in_threadpool
+
+from backend.api.deps import DbSession, study_of
+from backend.api.errors import status_for
+from backend.db import repo
+from backend.db.models import Participant
+from backend.study import flow
+from backend.study.errors import StudyError
+
+FRONTEND = Path(__file__).resolve().parent.parent.parent / "frontend"
+templates = Jinja2Templates(directory=FRONTEND / "templates")
+router = APIRouter(include_in_schema=False)
+
+TEMPLATES = {"consent": "consent.html", "questionnaire": "questionnaire.html",
+             "instructions": "instructions.html", "round": "round.html",
+             "ranking": "ranking.html", "complete": "complete.html"}
+
+
+def _state(request: Request) -> Any:
+    return request.app.state.study
+
+
+def _participant(request: Request, session: DbSession) -> Participant | None:
+    token = request.cookies.get(_state(request).settings.cookie_name)
+    return repo.participant_by_token_hash(session, flow.hash_token(token)) if token else None
+
+
+def _error(request: Request, title: str, message: str, status: int) -> HTMLResponse:
+    return templates.TemplateResponse(request, "message.html",
+                                      {"title": title, "message": message}, status_code=status)
+
+
+def _set_cookie(request: Request, response: Response, token: str) -> None:
+    settings = _state(request).settings
+    response.set_cookie(settings.cookie_name, token, httponly=True, samesite="lax",
+                        secure=settings.cookie_secure, max_age=60 * 60 * 24 * 14, path="/")
+
+
+@router.get("/study/{slug}", response_class=HTMLResponse)
+def welcome(slug: str, request: Request, session: DbSession) -> Response:
+    """The recruitment link: shows what the study is; starting keeps the query parameters."""
+    ctx = _state(request).studies.get(slug)
+    if ctx is None:
+        return _error(request, "Study not found", "This study link is not valid. Please check "
+                      "the link you were given.", 404)
+    participant = _participant(request, session)
+    if participant is not None and participant.study_slug == slug:
+        return RedirectResponse("/play", status_code=303)
+    config = ctx.config
+    return templates.TemplateResponse(request, "welcome.html", {
+        "study": config, "params": dict(request.query_params),
+        "conditions": len(config.conditions), "rounds": config.main_round_count})
+
+
+@router.post("/study/{slug}/start")
+async def start(slug: str, request: Request) -> Response:
+    """The welcome page's button: enter with the recruitment parameters it carried."""
+    form = await request.form()
+    params = {k: str(v) for k, v in form.items()}
+    return await run_in_threadpool(_enter, slug, request, params)  # database work off the loop
+
+
+def _enter(slug: str, request: Request, params: dict[str, str]) -> Response:
+    state = _state(request)
+    ctx = state.studies.get(slug)
+    if ctx is None:
+        return _error(request, "Study not found", "This study link is not valid.", 404)
+    with state.sessions() as session:
+        try:
+            _, token = flow.enter(session, ctx, params,
+                                  user_agent=request.headers.get("user-agent"))
+            session.commit()
+        except StudyError as error:
+            session.rollback()
+            return _error(request, "You cannot start this study", str(error),
+                          status_for(error))
+    response = RedirectResponse("/play", status_code=303)
+    _set_cookie(request, response, token)
+    return response
+
+
+@router.get("/resume/{token}", name="resume")
+def resume(token: str, request: Request) -> Response:
+    """A resumable link: restores the session cookie and goes to the current step."""
+    response = RedirectResponse("/play", status_code=303)
+    _set_cookie(request, response, token)
+    return response
+
+
+@router.get("/play", response_class=HTMLResponse)
+def play(request: Request, session: DbSession) -> Response:
+    participant = _participant(request, session)
+    if participant is None:
+        return _error(request, "No study session", "We could not find your study session. "
+                      "Please open the study link you were given again.", 403)
+    if participant.status in flow.ENDED:
+        return templates.TemplateResponse(request, "message.html", {
+            "title": "Thank you", "message": _ended_message(participant.status)})
+    ctx = study_of(request, participant)
+    flow.touch(participant)
+    page = flow.page_payload(session, ctx, participant, _state(request).pool)
+    return templates.TemplateResponse(request, TEMPLATES[page["kind"]], {
+        "study": ctx.config, "page": page, "progress": page["progress"]})
+
+
+def _ended_message(status: str) -> str:
+    return {
+        "declined": "You chose not to take part. Nothing else about you has been stored. "
+                    "You can close this page.",
+        "withdrawn": "You have withdrawn from the study. You can close this page.",
+        "timed_out": "This session was inactive for too long and has ended. "
+                     "You can close this page.",
+    }.get(status, "This study session has ended.")
