@@ -27,7 +27,9 @@ def tab_to(page: Page, selector: str, max_tabs: int = 120) -> None:
 def press(page: Page, mode: Mode, selector: str) -> None:
     if mode == "keyboard":
         tab_to(page, selector)
-        page.keyboard.press("Enter")
+        # Space activates a button when the key comes up, so a navigation it causes starts
+        # after the whole key press (Enter clicks on key down, mid-press)
+        page.keyboard.press("Space")
     else:
         page.click(selector)
 
