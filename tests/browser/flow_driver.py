@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 from typing import Any, Literal
 
@@ -48,38 +47,27 @@ def board_of(page: Page) -> dict[str, Any]:
 
 
 class next_page:
-    """``with next_page(page): click(...)`` waits until a new document has loaded (also when
-    the URL stays /play). Polls from Python: a navigation can destroy the JavaScript context
-    a browser-side wait runs in."""
+    """``with next_page(page): click(...)`` waits until a new document has replaced the old
+    one (also when the URL stays /play): the old body is marked, and Playwright's selector
+    wait (which survives navigations) looks for an unmarked one."""
 
-    def __init__(self, page: Page, timeout_s: float = 20.0) -> None:
+    def __init__(self, page: Page, timeout_ms: float = 30_000) -> None:
         self.page = page
-        self.timeout_s = timeout_s
-        self.origin = 0.0
-
-    def _document(self) -> tuple[float, str] | None:
-        try:
-            value = self.page.evaluate("() => [performance.timeOrigin, document.readyState]")
-        except Exception:  # the old document is going away mid-call
-            return None
-        return float(value[0]), str(value[1])
+        self.timeout_ms = timeout_ms
 
     def __enter__(self) -> None:
-        current = self._document()
-        assert current is not None
-        self.origin = current[0]
+        self.page.evaluate("() => document.body.setAttribute('data-old-document', '1')")
 
     def __exit__(self, *exc: object) -> None:
         if exc[0] is not None:
             return
-        deadline = time.monotonic() + self.timeout_s
-        while time.monotonic() < deadline:
-            current = self._document()
-            if current is not None and current[0] != self.origin and current[1] == "complete":
-                return
-            time.sleep(0.05)
-        self.page.screenshot(path="artifacts/screenshots/failure.png")
-        raise AssertionError("the page did not move on to a new document")
+        try:
+            self.page.wait_for_selector("body[data-page]:not([data-old-document])",
+                                        state="attached", timeout=self.timeout_ms)
+            self.page.wait_for_load_state("domcontentloaded")
+        except Exception:
+            self.page.screenshot(path="artifacts/screenshots/failure.png")
+            raise
 
 
 def wait_for_turn(page: Page, seq_before: int) -> None:
