@@ -105,14 +105,15 @@ def _steps(server: LiveServer) -> list[tuple[int, int, int]]:
         return list(db.execute("SELECT round_id, seq, steps_after FROM steps ORDER BY id"))
 
 
-# The keyboard-only walk through the whole demo (complete_study(..., "keyboard", ...)) is not
-# in the suite yet: in about one run in three on a fresh clone a page transition was not seen
-# in time (issue 5 stays open for it).
+# The keyboard-only walk through the whole demo (complete_study(..., "keyboard", shots)) is not
+# in the suite yet: on a fresh clone, about one run in three, Chromium stopped producing
+# frames after a screenshot during the walk (the next page and the next screenshot never
+# came). Issue 5 stays open for it; the walks here take no screenshots.
 
 
 def test_a_participant_completes_the_demo_with_the_mouse_only(
-        page: Page, live_server: LiveServer, shots: Path) -> None:
-    seen = complete_study(page, live_server, "mouse", shots, pid="mouse-1")
+        page: Page, live_server: LiveServer) -> None:
+    seen = complete_study(page, live_server, "mouse", None, pid="mouse-1")
     assert seen["complete"] == 1 and seen["round"] >= 4 and seen["ranking"] == 1
     expect(page.locator("#completion-code")).to_have_text("DEMO2024")
 
