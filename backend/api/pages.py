@@ -42,7 +42,8 @@ def _error(request: Request, title: str, message: str, status: int) -> HTMLRespo
                                       {"title": title, "message": message}, status_code=status)
 
 
-def _set_cookie(request: Request, response: Response, token: str) -> None:
+def set_session_cookie(request: Request, response: Response, token: str) -> None:
+    """The participant's session: HttpOnly, SameSite=Lax, Secure when configured."""
     settings = _state(request).settings
     response.set_cookie(settings.cookie_name, token, httponly=True, samesite="lax",
                         secure=settings.cookie_secure, max_age=60 * 60 * 24 * 14, path="/")
@@ -87,7 +88,7 @@ def _enter(slug: str, request: Request, params: dict[str, str]) -> Response:
             return _error(request, "You cannot start this study", str(error),
                           status_for(error))
     response = RedirectResponse("/play", status_code=303)
-    _set_cookie(request, response, token)
+    set_session_cookie(request, response, token)
     return response
 
 
@@ -95,7 +96,7 @@ def _enter(slug: str, request: Request, params: dict[str, str]) -> Response:
 def resume(token: str, request: Request) -> Response:
     """A resumable link: restores the session cookie and goes to the current step."""
     response = RedirectResponse("/play", status_code=303)
-    _set_cookie(request, response, token)
+    set_session_cookie(request, response, token)
     return response
 
 

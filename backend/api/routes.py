@@ -9,6 +9,7 @@ from fastapi import APIRouter, Request, Response
 
 from backend.api import schemas
 from backend.api.deps import CurrentParticipant, DbSession, study_of
+from backend.api.pages import set_session_cookie
 from backend.study import flow, game
 from backend.study.errors import NotFound
 
@@ -17,12 +18,6 @@ router = APIRouter()
 
 def _state(request: Request) -> Any:
     return request.app.state.study
-
-
-def _set_cookie(request: Request, response: Response, token: str) -> None:
-    settings = _state(request).settings
-    response.set_cookie(settings.cookie_name, token, httponly=True, samesite="lax",
-                        secure=settings.cookie_secure, max_age=60 * 60 * 24 * 14, path="/")
 
 
 def _context(request: Request, slug: str) -> flow.StudyContext:
@@ -53,7 +48,7 @@ def enter(slug: str, body: schemas.EntryRequest, request: Request, response: Res
     participant, token = flow.enter(session, _context(request, slug), body.recruitment,
                                     user_agent=request.headers.get("user-agent"),
                                     is_bot=body.bot)
-    _set_cookie(request, response, token)
+    set_session_cookie(request, response, token)
     return schemas.EntryResponse(token=token, participant_code=participant.code,
                                  resume_url=str(request.url_for("resume", token=token)),
                                  page=_page(request, session, participant))
