@@ -25,6 +25,9 @@ class Settings(BaseSettings):
     # which tests use to stay fast; production keeps >= 1 so searches never share the GIL
     # with request handling)
     planner_workers: int = Field(default=1, ge=0, le=64)
+    # threads per web worker for database work (Starlette's default is 40); requests wait for
+    # one, never while holding a write lock, so any number of participants can share a few
+    web_threads: int = Field(default=40, ge=2, le=1000)
     # a decision that has not come back this long after its own time bound is abandoned and
     # the fallback policy answers instead
     decision_grace_s: float = Field(default=2.0, gt=0)

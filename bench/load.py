@@ -2,20 +2,29 @@
 
 Usage:
   python bench/load.py [--participants 100] [--database sqlite|postgres] [--workers 1]
-                       [--planner-workers 1] [--think-ms 0] [--soak-minutes 0] [--seed 1]
+                       [--planner-workers 1] [--think-ms 2000] [--arrive-over 30]
+                       [--soak-minutes 0] [--seed 1] [--server-log PATH]
 
 Starts the real server (``python -m backend serve``) on a fresh database with a load-test
 study written here (Bayes-POMCP robots at 100 simulations, no minimum decision time, 4x4 maps),
-runs ``--participants`` bots at once through the whole study, and prints one line:
+runs ``--participants`` bots through the whole study, and prints one line:
 
-  participants=<n> database=<db> workers=<w> planner_workers=<p> moves=<n> errors=<n>
-  p50_ms=<float> p95_ms=<float> p99_ms=<float> moves_per_s=<float> peak_rss_mb=<float>
+  participants=<n> database=<db> workers=<w> planner_workers=<p> think_ms=<ms> ...
+  moves=<n> errors=<n> p50_ms=<float> p95_ms=<float> p99_ms=<float> moves_per_s=<float>
+  seconds=<float> peak_rss_mb=<float> web_cpu_s=<float> planner_cpu_s=<float> bots_cpu_s=<float>
 
-Move latency is the time from sending ``POST /api/v1/rounds/{id}/actions`` to its reply, so it
-includes the robot's decision. Peak memory is the resident set of the server process and all its
-children (web and decision workers), sampled every 0.5 s. ``--soak-minutes M`` repeats whole
-batches for M minutes and adds ``rss_first_mb``/``rss_last_mb``/``rss_growth_pct``: the mean RSS
-of the first and last minute after the first batch (start-up and warm-up excluded).
+The bots behave like people, not like a flood: each pauses ``--think-ms`` on average (0.5x to
+1.5x, seeded) after every move, and they arrive evenly over ``--arrive-over`` seconds (a whole
+study takes each of them a few minutes, so all are in it at once). ``--think-ms 0
+--arrive-over 0`` is the flat-out capacity test. Move latency is the time from sending ``POST
+/api/v1/rounds/{id}/actions`` to its reply, so it includes the robot's decision. Peak memory is
+the resident set of the server process and all its children (web and decision workers),
+sampled every 0.5 s; CPU seconds are the web process's, the decision workers' and this
+process's (the bots share the machine's cores with the server), and ``cpu_steal_pct`` is the
+share of the machine's CPU time a hypervisor gave to someone else during the run.
+``--soak-minutes M`` repeats whole batches for M minutes and adds ``rss_first_mb``,
+``rss_last_mb`` and ``rss_growth_pct``: the mean RSS of the first and last minute after the
+first batch (start-up and warm-up excluded).
 PostgreSQL runs use a fresh schema on 127.0.0.1:5432/test, dropped afterwards.
 """
 
@@ -23,8 +32,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import random
 import re
-import secrets
+import shutil
 import statistics
 import subprocess
 import sys
@@ -43,10 +53,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from backend.bots import RunSettings, run_bots  # noqa: E402
-from backend.bots.client import RequestTiming  # noqa: E402
+from backend.bots.client import BotResult, RequestTiming  # noqa: E402
 from backend.humans.population import parse_population  # noqa: E402
+from tests.dbs import database_url  # noqa: E402
+from tests.live_server import start_process, wait_until_healthy  # noqa: E402
 
-PG_URL = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
 MOVE_PATH = re.compile(r"^/api/v1/rounds/\d+/actions$")
 POPULATION = "static:psi=0.7,theta=beta(60,40)"
 SAMPLE_EVERY_S = 0.5
@@ -70,8 +81,11 @@ def load_study() -> dict[str, object]:
             {"id": "bayes_silent", "label": "Robot B", "policy": "bayes_pomcp",
              "planner": {**PLANNER, "explain": False}},
         ],
-        "rounds_per_condition": 1, "counterbalance": "latin_square",
-        "maps": {"pool": ["SMALL3", "SMALL4"], "assignment": "random", "allow_reuse": False},
+        # five rounds of about eight moves: at a person's pace each participant stays a couple
+        # of minutes, so a hundred arriving over half a minute are all playing at once
+        "rounds_per_condition": 2, "counterbalance": "latin_square",
+        "maps": {"pool": ["SMALL1", "SMALL3", "SMALL4"], "assignment": "random",
+                 "allow_reuse": True},
         "practice": [{"map": "SMALL2", "condition": {"id": "practice_robot",
                                                       "label": "Practice robot", **robot}}],
         "questionnaires": {"pre_study": [], "post_round": [], "post_study_ranking": True},
@@ -100,6 +114,38 @@ def _children() -> dict[int, list[int]]:
         parent = int(stat.rsplit(")", 1)[1].split()[1])
         tree.setdefault(parent, []).append(int(entry.name))
     return tree
+
+
+def _descendants(root: int) -> list[int]:
+    tree, found, todo = _children(), [], [root]
+    while todo:
+        pid = todo.pop()
+        found.append(pid)
+        todo.extend(tree.get(pid, []))
+    return found
+
+
+def tree_cpu_s(root: int) -> dict[str, float]:
+    """CPU seconds (user + system) used so far by the web process ``root`` and by its
+    descendants (the fork server and the decision workers)."""
+    ticks = os.sysconf("SC_CLK_TCK")
+    used: dict[str, float] = {}
+    for pid in _descendants(root):
+        try:
+            stat = Path(f"/proc/{pid}/stat").read_text()
+        except OSError:
+            continue
+        name = "web" if pid == root else "planner"
+        fields = stat.rsplit(")", 1)[1].split()
+        used[name] = used.get(name, 0.0) + (int(fields[11]) + int(fields[12])) / ticks
+    return used
+
+
+def cpu_ticks() -> tuple[int, int]:
+    """(all, stolen) CPU ticks of the machine so far: on a virtual machine the hypervisor
+    may hand some of our cores' time to others, and latency follows."""
+    fields = [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    return sum(fields[:8]), fields[7]
 
 
 def tree_rss_mb(root: int) -> float:
@@ -131,47 +177,29 @@ class MemorySampler:
 # --- server ------------------------------------------------------------------------------
 @contextmanager
 def database(kind: str, folder: Path) -> Iterator[str]:
-    if kind == "sqlite":
-        yield f"sqlite:///{folder / 'load.db'}"
-        return
-    from sqlalchemy import create_engine, text
-
-    admin = create_engine(PG_URL, isolation_level="AUTOCOMMIT")
-    schema = f"bench_{secrets.token_hex(4)}"
-    with admin.connect() as connection:
-        connection.execute(text(f'CREATE SCHEMA "{schema}"'))
-    try:
-        yield f"{PG_URL}?options=-csearch_path%3D{schema}"
-    finally:
-        with admin.connect() as connection:
-            connection.execute(text(f'DROP SCHEMA "{schema}" CASCADE'))
-        admin.dispose()
+    """A fresh SQLite file, or a fresh schema on the local PostgreSQL (dropped afterwards)."""
+    with contextmanager(database_url)("sqlite" if kind == "sqlite" else "postgresql",
+                                      folder) as url:
+        yield url
 
 
 @contextmanager
 def server(url: str, studies: Path, folder: Path, port: int, workers: int,
            planner_workers: int) -> Iterator[subprocess.Popen[bytes]]:
-    env = {**os.environ, "STUDY_DATABASE_URL": url, "STUDY_STUDY_DIR": str(studies),
-           "STUDY_PLANNER_WORKERS": str(planner_workers), "STUDY_DEFAULT_STUDY": "load"}
-    command = [sys.executable, "-m", "backend", "serve", "--host", "127.0.0.1",
-               "--port", str(port)]
-    if workers > 1:
-        command += ["--workers", str(workers)]
-    with (folder / "server.log").open("wb") as log:
-        process = subprocess.Popen(command, cwd=ROOT, env=env, stdout=log,
-                                   stderr=subprocess.STDOUT)
+    try:  # a server left over from an earlier run would answer in place of ours
+        httpx.get(f"http://127.0.0.1:{port}/health", timeout=1)
+        raise SystemExit(f"port {port} is already in use; stop that server or pass --port")
+    except httpx.HTTPError:
+        pass
+    log_path = folder / "server.log"
+    with log_path.open("wb") as log:
+        process = start_process(folder / "unused.db", studies, port, log,
+                                planner_workers=planner_workers,
+                                env={"STUDY_DATABASE_URL": url, "STUDY_DEFAULT_STUDY": "load"},
+                                serve_args=("--workers", str(workers)) if workers > 1 else ())
         try:
-            deadline = time.monotonic() + 90
-            while True:
-                try:
-                    if httpx.get(f"http://127.0.0.1:{port}/health", timeout=1).is_success:
-                        break
-                except httpx.HTTPError:
-                    pass
-                if process.poll() is not None or time.monotonic() > deadline:
-                    raise SystemExit("the server did not start:\n"
-                                     + (folder / "server.log").read_text(errors="replace"))
-                time.sleep(0.3)
+            wait_until_healthy(f"http://127.0.0.1:{port}", process,
+                               lambda: log_path.read_text(errors="replace"))
             yield process
         finally:
             process.terminate()
@@ -186,15 +214,22 @@ def server(url: str, studies: Path, folder: Path, port: int, workers: int,
 @dataclass
 class Moves:
     think_s: float
+    seed: int
     latencies_ms: list[float] = field(default_factory=list)
     lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def __post_init__(self) -> None:
+        self.rng = random.Random(self.seed)
 
     def record(self, timing: RequestTiming) -> None:
         if timing.method == "POST" and MOVE_PATH.match(timing.path):
             with self.lock:
                 self.latencies_ms.append(timing.seconds * 1000)
-            if self.think_s:
-                time.sleep(self.think_s)  # the bot's pause before its next move
+                # a person's pause before the next move: think_ms on average, spread evenly
+                # over half to one and a half times it so the bots never move in step
+                pause = self.think_s * self.rng.uniform(0.5, 1.5)
+            if pause:
+                time.sleep(pause)
 
 
 def percentile(values: list[float], q: float) -> float:
@@ -213,17 +248,21 @@ def run(args: argparse.Namespace) -> str:
                 server(url, studies, folder, port, args.workers, args.planner_workers) as proc:
             sampler = MemorySampler(proc.pid)
             threading.Thread(target=sampler.run, daemon=True).start()
-            moves = Moves(args.think_ms / 1000)
+            moves = Moves(args.think_ms / 1000, args.seed)
             settings = RunSettings(url=f"http://127.0.0.1:{port}", study="load",
                                    n=args.participants, populations=parse_population(POPULATION),
                                    seed=args.seed, concurrency=args.participants,
-                                   timeout_s=60.0, on_request=moves.record)
+                                   timeout_s=60.0, on_request=moves.record,
+                                   arrive_over_s=args.arrive_over)
             started = time.monotonic()
+            bots_cpu_at = time.process_time()
+            ticks_at = cpu_ticks()
             soak_end = started + args.soak_minutes * 60
-            errors = batches = 0
+            errors = batches = peak = 0
             warm_at = 0.0
             while True:
                 results = run_bots(settings)
+                peak = max(peak, peak_concurrent(results, args.arrive_over))
                 errors += sum(not r.completed for r in results)
                 for failure in {r.failure for r in results if r.failure is not None}:
                     print(f"error: {failure.kind}: {failure.message}", file=sys.stderr)
@@ -233,18 +272,40 @@ def run(args: argparse.Namespace) -> str:
                     break
                 settings = RunSettings(**{**settings.__dict__, "seed": settings.seed + 1})
             elapsed = time.monotonic() - started
+            server_cpu = tree_cpu_s(proc.pid)
+            ticks = [b - a for a, b in zip(ticks_at, cpu_ticks(), strict=True)]
             sampler.stop.set()
+            if args.server_log:
+                shutil.copyfile(folder / "server.log", args.server_log)
     lat = moves.latencies_ms
     line = (f"participants={args.participants} database={args.database} "
             f"workers={args.workers} planner_workers={args.planner_workers} "
-            f"think_ms={args.think_ms} batches={batches} moves={len(lat)} errors={errors} "
+            f"think_ms={args.think_ms} arrive_over_s={args.arrive_over:g} batches={batches} "
+            f"peak_concurrent={peak} moves={len(lat)} errors={errors} "
             f"p50_ms={percentile(lat, 50):.1f} p95_ms={percentile(lat, 95):.1f} "
             f"p99_ms={percentile(lat, 99):.1f} moves_per_s={len(lat) / elapsed:.1f} "
             f"seconds={elapsed:.1f} "
-            f"peak_rss_mb={max((mb for _, mb in sampler.samples), default=0.0):.1f}")
+            f"peak_rss_mb={max((mb for _, mb in sampler.samples), default=0.0):.1f} "
+            f"web_cpu_s={server_cpu.get('web', 0.0):.1f} "
+            f"planner_cpu_s={server_cpu.get('planner', 0.0):.1f} "
+            f"bots_cpu_s={time.process_time() - bots_cpu_at:.1f} "
+            f"cpu_steal_pct={100 * ticks[1] / max(ticks[0], 1):.1f}")
     if args.soak_minutes:
         line += " " + soak_growth(sampler.samples, warm_at)
     return line
+
+
+def peak_concurrent(results: list[BotResult], arrive_over_s: float) -> int:
+    """Most participants in the study at the same moment: bot i arrives at i/n of the arrival
+    spread and stays for its run's length."""
+    n = len(results)
+    events = sorted(e for r in results for e in (
+        (r.index * arrive_over_s / n, 1), (r.index * arrive_over_s / n + r.seconds, -1)))
+    level = best = 0
+    for _, change in events:
+        level += change
+        best = max(best, level)
+    return best
 
 
 def soak_growth(samples: list[tuple[float, float]], warm_at: float) -> str:
@@ -274,11 +335,16 @@ def main() -> None:
     parser.add_argument("--workers", type=_at_least(1), default=1, help="web workers")
     parser.add_argument("--planner-workers", type=_at_least(1), default=1,
                         help="decision worker processes per web worker")
-    parser.add_argument("--think-ms", type=_at_least(0), default=0,
-                        help="bot pause after each move")
+    parser.add_argument("--think-ms", type=_at_least(0), default=2000,
+                        help="mean pause after each move, spread 0.5x to 1.5x (default: "
+                             "%(default)s, a person reading the robot's reply; 0: flat out)")
+    parser.add_argument("--arrive-over", type=float, default=30.0, metavar="SECONDS",
+                        help="spread the participants' arrivals over this long (default: "
+                             "%(default)s; 0: all at once)")
     parser.add_argument("--soak-minutes", type=float, default=0.0)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--port", type=_at_least(1024), default=8765)
+    parser.add_argument("--server-log", type=Path, help="keep the server's log here")
     print(run(parser.parse_args()), flush=True)
 
 

@@ -55,10 +55,11 @@ def copy_study_config(destination: Path) -> Path:
 
 @contextmanager
 def serve(folder: Path, study_dir: Path, *, port: int | None = None,
-          planner_workers: int = 1) -> Iterator[LiveServer]:
+          planner_workers: int = 1, env: dict[str, str] | None = None) -> Iterator[LiveServer]:
     """Start the server on ``folder/study.db`` (created fresh: the file must not exist yet)
     serving the studies in ``study_dir``; wait for ``/health``; stop it on exit. The server's
-    output goes to ``folder/server.log`` and is shown if it fails to start."""
+    output goes to ``folder/server.log`` and is shown if it fails to start; ``env`` adds
+    settings (``STUDY_*``)."""
     database = folder / "study.db"
     if database.exists():
         raise FileExistsError(f"{database} exists: each live server needs a fresh database")
@@ -66,7 +67,7 @@ def serve(folder: Path, study_dir: Path, *, port: int | None = None,
     log_path = folder / "server.log"
     with log_path.open("wb") as log:
         process = start_process(database, study_dir, port, log,
-                                planner_workers=planner_workers)
+                                planner_workers=planner_workers, env=env)
         server = LiveServer(f"http://127.0.0.1:{port}", database, process, log_path)
         try:
             wait_until_healthy(server.url, process, server.log_text)
@@ -81,13 +82,17 @@ def serve(folder: Path, study_dir: Path, *, port: int | None = None,
 
 
 def start_process(database: Path, study_dir: Path, port: int, log: IO[bytes], *,
-                  planner_workers: int = 1, new_session: bool = False
-                  ) -> subprocess.Popen[bytes]:
-    """``python -m backend serve`` on ``port`` over the SQLite file ``database``."""
+                  planner_workers: int = 1, new_session: bool = False,
+                  env: dict[str, str] | None = None,
+                  serve_args: tuple[str, ...] = ()) -> subprocess.Popen[bytes]:
+    """``python -m backend serve`` on ``port`` over the SQLite file ``database`` (``env`` may
+    name another database: ``STUDY_DATABASE_URL``); ``serve_args`` go to the command line."""
     env = {**os.environ, "STUDY_DATABASE_URL": f"sqlite:///{database}",
-           "STUDY_PLANNER_WORKERS": str(planner_workers), "STUDY_STUDY_DIR": str(study_dir)}
+           "STUDY_PLANNER_WORKERS": str(planner_workers), "STUDY_STUDY_DIR": str(study_dir),
+           **(env or {})}
     return subprocess.Popen(
-        [sys.executable, "-m", "backend", "serve", "--host", "127.0.0.1", "--port", str(port)],
+        [sys.executable, "-m", "backend", "serve", "--host", "127.0.0.1", "--port", str(port),
+         *serve_args],
         cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=new_session)
 
 

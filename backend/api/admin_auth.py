@@ -76,6 +76,9 @@ def current_admin(request: Request, session: DbSession) -> SignedIn:
     admin = admin_service.signed_in(session, policy_of(request), admin_cookie(request))
     if admin is None:
         raise _turn_away(request)
+    # the sliding expiry is written here, in this thread: a write left for the route's own
+    # thread visit could wait for a free thread while holding SQLite's write lock
+    session.commit()
     return admin
 
 

@@ -13,6 +13,7 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from dataclasses import dataclass, field
 
+import anyio.to_thread
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
 from sqlalchemy.exc import IntegrityError
@@ -80,6 +81,7 @@ def create_app(settings: Settings | None = None, *, auto_migrate: bool = True) -
 
     @asynccontextmanager
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:
+        anyio.to_thread.current_default_thread_limiter().total_tokens = settings.web_threads
         await asyncio.to_thread(state.pool.start)
         notice = dev_notice(settings)
         if notice:  # printed, not logged: `make run` shows it whatever the log level

@@ -1,13 +1,18 @@
 """Request dependencies: the database session (commits before the reply is sent, rolls back
-on any error) and the participant (from the HttpOnly cookie or a Bearer token)."""
+on any error) and the participant (from the HttpOnly cookie or a Bearer token).
+
+``in_transaction`` is the same unit of work for an async route that must not hold a database
+connection while it waits (the move route waits for the robot between two short ones)."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from typing import Annotated
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import Annotated, TypeVar
 
 from fastapi import Depends, Request
 from sqlalchemy.orm import Session
+from starlette.concurrency import run_in_threadpool
 
 from backend.db import repo
 from backend.db.models import Participant
@@ -20,7 +25,8 @@ def app_state(request: Request):  # type: ignore[no-untyped-def]
     return request.app.state.study
 
 
-def _session(request: Request) -> Iterator[Session]:
+@contextmanager
+def _transaction(request: Request) -> Iterator[Session]:
     session = request.app.state.study.sessions()
     try:
         yield session
@@ -30,6 +36,11 @@ def _session(request: Request) -> Iterator[Session]:
         raise
     finally:
         session.close()
+
+
+def _session(request: Request) -> Iterator[Session]:
+    with _transaction(request) as session:
+        yield session
 
 
 DbSession = Annotated[Session, Depends(_session, scope="function")]
@@ -51,6 +62,27 @@ def current_participant(request: Request, session: DbSession) -> Participant:
     if participant is None:
         raise Forbidden("this participant session is not known", code="not_signed_in")
     return participant
+
+
+T = TypeVar("T")
+
+
+async def in_transaction(request: Request, work: Callable[[Session], T]) -> T:
+    """Run ``work(session)`` on a web thread in one transaction that commits when it returns
+    and rolls back if it raises. Reading, writing and committing happen in that one thread
+    visit, so a request never waits for a free thread while it holds a write lock (with
+    Starlette's sync routes, the reply's validation needs another visit after the writes and
+    before the commit, and under load every thread can be waiting for that lock)."""
+    def run() -> T:
+        with _transaction(request) as session:
+            return work(session)
+    return await run_in_threadpool(run)
+
+
+async def as_participant(request: Request, work: Callable[[Session, Participant], T]) -> T:
+    """``in_transaction`` for the signed-in participant: ``work(session, participant)``."""
+    return await in_transaction(
+        request, lambda session: work(session, current_participant(request, session)))
 
 
 CurrentParticipant = Annotated[Participant, Depends(current_participant)]

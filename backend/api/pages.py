@@ -111,7 +111,7 @@ def play(request: Request, session: DbSession) -> Response:
             "title": "Thank you", "message": _ended_message(participant.status)})
     ctx = study_of(request, participant)
     flow.touch(participant)
-    page = flow.page_payload(session, ctx, participant, _state(request).pool)
+    page = flow.page_payload(session, ctx, participant)
     return templates.TemplateResponse(request, TEMPLATES[page["kind"]], {
         "study": ctx.config, "page": page, "progress": page["progress"]})
 

@@ -1,15 +1,19 @@
-"""The participant-facing JSON API (``/api/v1``) and the entry links. Thin: each route checks
-who is asking, calls one flow function and returns what it gives."""
+"""The participant-facing JSON API (``/api/v1``). Thin: each route checks who is asking, calls
+one flow function and returns what it gives. Each runs its database work in one visit to a web
+thread, commit included (``deps.in_transaction``)."""
 
 from __future__ import annotations
 
+import asyncio
 from typing import Any
 
 from fastapi import APIRouter, Request, Response
+from sqlalchemy.orm import Session
 
 from backend.api import schemas
-from backend.api.deps import CurrentParticipant, DbSession, study_of
+from backend.api.deps import as_participant, in_transaction, study_of
 from backend.api.pages import set_session_cookie
+from backend.db.models import Participant
 from backend.study import admin, flow, game
 from backend.study.errors import NotFound
 
@@ -27,16 +31,16 @@ def _context(request: Request, slug: str) -> flow.StudyContext:
     return ctx
 
 
-def _page(request: Request, session: DbSession, participant: Any) -> dict[str, Any]:
-    return flow.page_payload(session, study_of(request, participant), participant,
-                             _state(request).pool)
+def _page(request: Request, session: Session, participant: Any) -> dict[str, Any]:
+    return flow.page_payload(session, study_of(request, participant), participant)
 
 
 @router.get("/api/v1/studies/{slug}", response_model=schemas.StudyInfo, tags=["study"])
-def study_info(slug: str, request: Request, session: DbSession) -> schemas.StudyInfo:
+async def study_info(slug: str, request: Request) -> schemas.StudyInfo:
     config = _context(request, slug).config
     # the admin's open/closed switch overrides the file
-    state = admin.recruitment(session, slug, config_open=config.open, config_pilot=config.pilot)
+    state = await in_transaction(request, lambda session: admin.recruitment(
+        session, slug, config_open=config.open, config_pilot=config.pilot))
     return schemas.StudyInfo(slug=config.slug, title=config.title,
                              description=config.description,
                              estimated_minutes=config.estimated_minutes, open=state.is_open)
@@ -44,89 +48,112 @@ def study_info(slug: str, request: Request, session: DbSession) -> schemas.Study
 
 @router.post("/api/v1/studies/{slug}/participants", response_model=schemas.EntryResponse,
              status_code=201, tags=["participant"])
-def enter(slug: str, body: schemas.EntryRequest, request: Request, response: Response,
-          session: DbSession) -> schemas.EntryResponse:
+async def enter(slug: str, body: schemas.EntryRequest, request: Request,
+                response: Response) -> schemas.EntryResponse:
     """Join a study: assigns a counterbalance cell and returns the participant's token."""
-    participant, token = flow.enter(session, _context(request, slug), body.recruitment,
-                                    user_agent=request.headers.get("user-agent"),
-                                    is_bot=body.bot)
-    set_session_cookie(request, response, token)
-    return schemas.EntryResponse(token=token, participant_code=participant.code,
-                                 resume_url=str(request.url_for("resume", token=token)),
-                                 page=_page(request, session, participant))
+    ctx = _context(request, slug)
+
+    def work(session: Session) -> schemas.EntryResponse:
+        participant, token = flow.enter(session, ctx, body.recruitment,
+                                        user_agent=request.headers.get("user-agent"),
+                                        is_bot=body.bot)
+        session.commit()  # assignment is serialised: end its write turn before the page
+        set_session_cookie(request, response, token)
+        return schemas.EntryResponse(token=token, participant_code=participant.code,
+                                     resume_url=str(request.url_for("resume", token=token)),
+                                     page=_page(request, session, participant))
+    return await in_transaction(request, work)
 
 
 @router.get("/api/v1/me", response_model=schemas.PageResponse, tags=["participant"])
-def me(request: Request, session: DbSession, participant: CurrentParticipant) -> dict[str, Any]:
+async def me(request: Request) -> dict[str, Any]:
     """Where the participant is and what that page shows (starting a round if it is one)."""
-    flow.touch(participant)
-    return _page(request, session, participant)
+    def work(session: Session, participant: Participant) -> dict[str, Any]:
+        flow.touch(participant)
+        return _page(request, session, participant)
+    return await as_participant(request, work)
 
 
 @router.post("/api/v1/me/consent", response_model=schemas.PageResponse, tags=["participant"])
-def consent(body: schemas.ConsentRequest, request: Request, session: DbSession,
-            participant: CurrentParticipant) -> dict[str, Any]:
-    flow.consent(session, participant, body.agree)
-    return _page(request, session, participant)
+async def consent(body: schemas.ConsentRequest, request: Request) -> dict[str, Any]:
+    def work(session: Session, participant: Participant) -> dict[str, Any]:
+        flow.consent(session, participant, body.agree)
+        return _page(request, session, participant)
+    return await as_participant(request, work)
 
 
 @router.post("/api/v1/me/questionnaires/{instrument}", response_model=schemas.PageResponse,
              tags=["participant"])
-def questionnaire(instrument: str, body: schemas.AnswersRequest, request: Request,
-                  session: DbSession, participant: CurrentParticipant) -> dict[str, Any]:
-    flow.submit_questionnaire(session, study_of(request, participant), participant,
-                              instrument, body.answers)
-    return _page(request, session, participant)
+async def questionnaire(instrument: str, body: schemas.AnswersRequest,
+                        request: Request) -> dict[str, Any]:
+    def work(session: Session, participant: Participant) -> dict[str, Any]:
+        flow.submit_questionnaire(session, study_of(request, participant), participant,
+                                  instrument, body.answers)
+        return _page(request, session, participant)
+    return await as_participant(request, work)
 
 
 @router.post("/api/v1/me/continue", response_model=schemas.PageResponse, tags=["participant"])
-def continue_(request: Request, session: DbSession,
-              participant: CurrentParticipant) -> dict[str, Any]:
+async def continue_(request: Request) -> dict[str, Any]:
     """Leave the instructions, or a finished round after its summary."""
-    flow.continue_(session, participant)
-    return _page(request, session, participant)
+    def work(session: Session, participant: Participant) -> dict[str, Any]:
+        flow.continue_(session, participant)
+        return _page(request, session, participant)
+    return await as_participant(request, work)
 
 
 @router.post("/api/v1/me/ranking", response_model=schemas.PageResponse, tags=["participant"])
-def ranking(body: schemas.RankingRequest, request: Request, session: DbSession,
-            participant: CurrentParticipant) -> dict[str, Any]:
-    flow.submit_ranking(session, participant, body.ranking)
-    return _page(request, session, participant)
+async def ranking(body: schemas.RankingRequest, request: Request) -> dict[str, Any]:
+    def work(session: Session, participant: Participant) -> dict[str, Any]:
+        flow.submit_ranking(session, participant, body.ranking)
+        return _page(request, session, participant)
+    return await as_participant(request, work)
 
 
 @router.post("/api/v1/me/withdraw", tags=["participant"])
-def withdraw(participant: CurrentParticipant, session: DbSession) -> dict[str, str]:
-    flow.withdraw(participant)
-    return {"status": participant.status}
+async def withdraw(request: Request) -> dict[str, str]:
+    def work(_: Session, participant: Participant) -> dict[str, str]:
+        flow.withdraw(participant)
+        return {"status": participant.status}
+    return await as_participant(request, work)
 
 
 @router.post("/api/v1/me/events", status_code=204, tags=["participant"])
-def event(body: schemas.EventRequest, session: DbSession,
-          participant: CurrentParticipant) -> Response:
-    flow.log_event(session, participant, body.kind, body.page, body.detail, body.client_time)
+async def event(body: schemas.EventRequest, request: Request) -> Response:
+    await as_participant(request, lambda session, participant: flow.log_event(
+        session, participant, body.kind, body.page, body.detail, body.client_time))
     return Response(status_code=204)
 
 
 @router.post("/api/v1/me/round", tags=["game"])
-def start_round(request: Request, session: DbSession,
-                participant: CurrentParticipant) -> dict[str, Any]:
+async def start_round(request: Request) -> dict[str, Any]:
     """Start the current round (idempotent: a started round is returned as it stands)."""
-    page = flow.expect(participant, "round")
-    round_ = flow.start_round(session, study_of(request, participant), participant, page)
-    return game.board(round_)
+    def work(session: Session, participant: Participant) -> dict[str, Any]:
+        page = flow.expect(participant, "round")
+        round_ = flow.start_round(session, study_of(request, participant), participant, page)
+        return game.board(round_)
+    return await as_participant(request, work)
 
 
 @router.get("/api/v1/rounds/{round_id}", tags=["game"])
-def round_state(round_id: int, session: DbSession,
-                participant: CurrentParticipant) -> dict[str, Any]:
-    return game.board(flow.round_for_participant(session, participant, round_id))
+async def round_state(round_id: int, request: Request) -> dict[str, Any]:
+    return await as_participant(request, lambda session, participant: game.board(
+        flow.round_for_participant(session, participant, round_id)))
 
 
 @router.post("/api/v1/rounds/{round_id}/actions", response_model=schemas.TurnResponse,
              tags=["game"])
-def act(round_id: int, body: schemas.ActionRequest, request: Request, session: DbSession,
-        participant: CurrentParticipant) -> dict[str, Any]:
+async def act(round_id: int, body: schemas.ActionRequest, request: Request) -> dict[str, Any]:
     """Propose a move or a detection; the reply has the robot's answer and the new board."""
-    return flow.play(session, study_of(request, participant), participant, round_id,
-                     seq=body.seq, action=body.action, direction=body.direction,
-                     client_rt_ms=body.client_rt_ms, pool=_state(request).pool)
+    # three steps, so that no database connection and no web thread waits on the robot:
+    # check the proposal (short read), let the robot decide (worker pool), write the turn
+    pending = await as_participant(request, lambda session, participant: flow.begin_play(
+        session, participant, round_id, seq=body.seq, action=body.action,
+        direction=body.direction))
+    if not isinstance(pending, game.PendingTurn):
+        return pending  # a repeated request: its stored reply
+    decision = await _state(request).pool.decide_async(pending.request)
+    await asyncio.sleep(game.hold_s(pending))
+    # the same participant begin_play authenticated, so the write needs no second look-up
+    return await in_transaction(request, lambda session: flow.finish_play(
+        session, pending, decision, client_rt_ms=body.client_rt_ms))

@@ -90,6 +90,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="keep retrying a failed request (network error or 5xx, same "
                              "body) for this long, e.g. while the server restarts (default: "
                              "3 retries over about 2 s)")
+    parser.add_argument("--arrive-over", type=_seconds, default=0.0, metavar="SECONDS",
+                        help="spread the bots' arrivals evenly over this long, as a real "
+                             "study's participants trickle in (default: all at once)")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
     parser.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     return parser
@@ -107,7 +110,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.seed = secrets.randbelow(1_000_000)
     settings = RunSettings(url=args.url, study=args.study, n=args.n, populations=populations,
                            seed=args.seed, concurrency=concurrency, timeout_s=args.timeout,
-                           retry_for_s=args.retry_for or 0.0)
+                           retry_for_s=args.retry_for or 0.0, arrive_over_s=args.arrive_over)
     results = run_bots(settings, progress=None if args.quiet else sys.stderr)
     summary = summarise(results, study=args.study, url=args.url, seed=args.seed,
                         concurrency=concurrency)

@@ -27,6 +27,7 @@ class RunSettings:
     concurrency: int = 8
     timeout_s: float = 30.0
     retry_for_s: float = 0.0  # keep retrying a failed request this long (server restarts)
+    arrive_over_s: float = 0.0  # bot i arrives i/n of this after the start (0: all at once)
     on_request: RequestHook | None = None  # sees every answered request (called from bots)
 
 
@@ -73,6 +74,16 @@ def _clock(seconds: float) -> str:
     return f"{minutes}:{secs:02d}"
 
 
+def _arrive_then_run(bot: BotParticipant, arrive_at: float,
+                     stop: threading.Event) -> BotResult:
+    """Participants of a real study trickle in (``arrive_at`` on the monotonic clock); ``stop``
+    cuts the wait short, and the bot then stops at its first request."""
+    wait = arrive_at - time.monotonic()
+    if wait > 0:
+        stop.wait(wait)
+    return bot.run()
+
+
 def run_bots(settings: RunSettings, progress: TextIO | None = None,
              stop: threading.Event | None = None) -> list[BotResult]:
     """Play ``settings.n`` participants, at most ``settings.concurrency`` at a time. Setting
@@ -88,8 +99,12 @@ def run_bots(settings: RunSettings, progress: TextIO | None = None,
     bar = Progress(settings.n, progress)
     results: list[BotResult] = []
     workers = max(1, min(settings.concurrency, settings.n))
+    start = time.monotonic()
     with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="bot") as pool:
-        futures: list[Future[BotResult]] = [pool.submit(bot.run) for bot in bots]
+        futures: list[Future[BotResult]] = [
+            pool.submit(_arrive_then_run, bot, start + i * settings.arrive_over_s / settings.n,
+                        stop)
+            for i, bot in enumerate(bots)]
         try:
             for future in as_completed(futures):
                 result = future.result()

@@ -114,11 +114,22 @@ def steps_of(session: Session, round_id: int) -> Sequence[Step]:
                            .order_by(Step.index)).all()
 
 
-def claim_sequence(session: Session, round_id: int, *, expected: int, new: int) -> bool:
-    """Advance the round's sequence number only if nobody else did: the guard that makes
-    every turn apply exactly once."""
-    result = session.execute(update(Round).where(Round.id == round_id, Round.last_seq == expected)
-                             .values(last_seq=new).execution_options(synchronize_session=False))
+def advance_round(session: Session, round_id: int, *, expected_seq: int,
+                  values: dict[str, Any]) -> bool:
+    """Write a turn's new round state only if the round is still at ``expected_seq`` (nobody
+    else applied this turn): the guard that makes every turn apply exactly once."""
+    result = session.execute(update(Round).where(Round.id == round_id,
+                                                 Round.last_seq == expected_seq)
+                             .values(**values).execution_options(synchronize_session=False))
+    return bool(getattr(result, "rowcount", 0) == 1)
+
+
+def touch_if_active(session: Session, participant_id: int, now: datetime,
+                    ended: Sequence[str]) -> bool:
+    """Record the participant's activity unless their participation has ended (then False)."""
+    result = session.execute(update(Participant).where(
+        Participant.id == participant_id, Participant.status.not_in(ended))
+        .values(last_seen_at=now).execution_options(synchronize_session=False))
     return bool(getattr(result, "rowcount", 0) == 1)
 
 

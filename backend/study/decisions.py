@@ -14,12 +14,13 @@ would stay open in the child, and a browser reusing it would wait forever for an
 
 from __future__ import annotations
 
+import asyncio
 import functools
 import multiprocessing
 import random
 import threading
 import time
-from concurrent.futures import CancelledError, Future, ProcessPoolExecutor
+from concurrent.futures import CancelledError, Future, ProcessPoolExecutor, ThreadPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field, replace
@@ -43,6 +44,9 @@ from backend.policies.planner import (
 
 PLANNER_FACTORIES = {"bayes_pomcp": bayes_pomcp, "adv_bayes_pomcp": adversarial_bayes_pomcp,
                      "pomcp": pomcp}
+# threads that wait for a worker on behalf of async routes (waiting costs no CPU): enough for
+# every participant of a busy study to have a move in flight at once
+WAITING_THREADS = 256
 NO_EXPLANATION_ACTIONS = (int(RobotAction.NO_ASSIST), int(RobotAction.INTERRUPT),
                           int(RobotAction.TAKE_CONTROL))
 
@@ -165,15 +169,22 @@ class DecisionPool:
     """Worker processes for robot decisions (``workers=0``: compute in the calling thread,
     which the tests use; the request handlers already run outside the event loop).
 
-    At most ``workers`` decisions are in the pool at once; a request waits for a free worker
-    (up to ``queue_wait_s``) before its deadline starts, so a queue of busy participants never
-    looks like a stuck worker. A request that finds every worker busy for that long, or whose
-    worker dies or overruns, gets the safe fallback; a restart never fails other requests.
+    At most ``in_flight_per_worker`` decisions per worker are in the pool at once (two: while
+    a worker searches, the next request already waits beside it, so the worker never sits idle
+    while the web process hands results back and forth); a request waits for a place (up to
+    ``queue_wait_s``) before its deadline starts, so a queue of busy participants never looks
+    like a stuck worker. The deadline of a request queued beside a busy worker allows for the
+    search ahead of it (an idle worker's is the time bound plus the grace). A request that
+    finds no place for that long, or whose worker dies or overruns, gets the safe fallback; a
+    restart never fails other requests.
     """
 
     def __init__(self, workers: int, *, grace_s: float = 2.0, queue_wait_s: float = 10.0,
-                 fallback: str | None = None) -> None:
+                 fallback: str | None = None, in_flight_per_worker: int = 2) -> None:
+        if in_flight_per_worker < 1:
+            raise ValueError("in_flight_per_worker must be at least 1")
         self.workers = workers
+        self.in_flight = in_flight_per_worker
         self.fallback = configured_fallback() if fallback is None else fallback
         if self.fallback not in FALLBACK_POLICIES:
             raise ValueError(f"unknown fallback policy {self.fallback!r}; expected one of "
@@ -181,10 +192,12 @@ class DecisionPool:
         self.grace_s = grace_s
         self.queue_wait_s = queue_wait_s
         self._pool: ProcessPoolExecutor | None = None
-        self._slots = threading.BoundedSemaphore(max(workers, 1))
+        self._slots = threading.BoundedSemaphore(max(workers, 1) * in_flight_per_worker)
         # guards creating, submitting to and replacing the executor: a submit that raced a
         # restart could start a worker in the dying pool that nothing would ever stop
         self._lock = threading.RLock()
+        self._waiters: ThreadPoolExecutor | None = None
+        self._in_pool = 0  # decisions submitted and not yet answered
 
     def _executor(self) -> ProcessPoolExecutor:
         with self._lock:
@@ -217,9 +230,24 @@ class DecisionPool:
         finally:
             self._slots.release()
 
+    async def decide_async(self, request: DecisionRequest) -> DecisionResult:
+        """``decide`` for the event loop: the wait happens on a thread of the pool's own, so
+        participants waiting for the robot never use up the threads the web server needs for
+        everything else (database work included)."""
+        with self._lock:
+            if self._waiters is None:
+                self._waiters = ThreadPoolExecutor(WAITING_THREADS,
+                                                   thread_name_prefix="decision-wait")
+            waiters = self._waiters
+        return await asyncio.get_running_loop().run_in_executor(waiters, self.decide, request)
+
     def _run(self, request: DecisionRequest, start: float) -> DecisionResult:
         bound = time_bound(request.settings)
-        deadline = (bound if bound is not None else 5.0) + self.grace_s
+        with self._lock:
+            # a request queued beside a busy worker waits for that search first
+            searches = 1 + min(self._in_pool // max(self.workers, 1), self.in_flight - 1)
+            self._in_pool += 1
+        deadline = (bound if bound is not None else 5.0) * searches + self.grace_s
         try:
             with self._lock:
                 executor = self._executor()
@@ -232,6 +260,9 @@ class DecisionPool:
             # the worker died, or another request's restart took this one's worker with it
             self._restart(executor)
             reason = "decision worker died"
+        finally:
+            with self._lock:
+                self._in_pool -= 1
         return fallback_decision(request, reason, time.perf_counter() - start, self.fallback)
 
     def _restart(self, broken: ProcessPoolExecutor) -> None:
@@ -245,6 +276,9 @@ class DecisionPool:
             broken.shutdown(wait=False, cancel_futures=True)
 
     def close(self) -> None:
+        waiters, self._waiters = self._waiters, None
+        if waiters is not None:
+            waiters.shutdown(wait=True)
         pool, self._pool = self._pool, None
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)

@@ -27,7 +27,7 @@ from backend.study import game
 from backend.study.admin import recruitment as admin_switches
 from backend.study.config import StudyConfig
 from backend.study.counterbalance import condition_orders, map_order, order_for
-from backend.study.decisions import DecisionPool
+from backend.study.decisions import DecisionResult
 from backend.study.errors import Conflict, Forbidden, InvalidRequest, NotFound, StudyClosed
 from backend.study.instruments import Instrument, validate_answers, validate_ranking
 from backend.study.plan import Page, build_plan, progress
@@ -143,8 +143,8 @@ def touch(participant: Participant) -> None:
     participant.last_seen_at = _now()
 
 
-def page_payload(session: Session, ctx: StudyContext, participant: Participant,
-                 pool: DecisionPool) -> dict[str, Any]:
+def page_payload(session: Session, ctx: StudyContext,
+                 participant: Participant) -> dict[str, Any]:
     """The current page with what it needs to be shown (and nothing the participant may not
     see). Arriving at a round page starts that round."""
     page = current_page(participant)
@@ -209,19 +209,31 @@ def round_for_participant(session: Session, participant: Participant, round_id: 
     return round_
 
 
-def play(session: Session, ctx: StudyContext, participant: Participant, round_id: int, *,
-         seq: int, action: str, direction: str, client_rt_ms: float | None,
-         pool: DecisionPool) -> dict[str, Any]:
+def begin_play(session: Session, participant: Participant, round_id: int, *, seq: int,
+               action: str, direction: str) -> game.PendingTurn | dict[str, Any]:
+    """Check a proposal (reads only): the pending turn for the robot, or the stored reply to a
+    repeated request (answered even after the round ended)."""
     _check_active(participant)
     round_ = round_for_participant(session, participant, round_id)
     page = current_page(participant)
-    repeat = seq == round_.last_seq  # a retried request is answered even after the round ended
+    repeat = seq == round_.last_seq
     if not repeat and (page["kind"] != "round" or page["round_index"] != round_.index):
         raise Conflict("this round is not the current step", code="wrong_page",
                        detail={"current": page["kind"]})
-    touch(participant)
-    return game.play_turn(session, round_, seq=seq, action=action, direction=direction,
-                          client_rt_ms=client_rt_ms, pool=pool)
+    pending = game.begin_turn(round_, seq=seq, action=action, direction=direction)
+    if isinstance(pending, game.PendingTurn):
+        return pending
+    return game.stored_reply(session, round_.id, pending)
+
+
+def finish_play(session: Session, pending: game.PendingTurn, decision: DecisionResult, *,
+                client_rt_ms: float | None) -> dict[str, Any]:
+    """Write the turn the robot has answered for the participant ``begin_play`` checked; one
+    who withdrew or timed out meanwhile is refused, and nothing is written."""
+    reply = game.finish_turn(session, pending, decision, client_rt_ms=client_rt_ms)
+    if not repo.touch_if_active(session, pending.participant_id, _now(), ENDED):
+        raise Conflict("this participation has ended", code="participation_ended")  # rolls back
+    return reply
 
 
 # --- page actions ---------------------------------------------------------------------------

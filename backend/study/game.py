@@ -9,13 +9,16 @@ map up).
 Turns are idempotent: sequence number ``n`` is applied once; repeating it returns the stored
 reply; anything else is a conflict. The robot's decision is computed before anything is
 written, then the step and the new round state are written in one transaction guarded by the
-round's last sequence number, so two copies of a request cannot both apply.
+round's last sequence number, so two copies of a request cannot both apply. The check and
+the write are two short transactions: no database connection (and no SQLite write lock) is held
+while the robot thinks.
 """
 
 from __future__ import annotations
 
 import time
 import zlib
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from typing import Any
 
@@ -29,7 +32,7 @@ from backend.domain.grid import Direction, cells_of
 from backend.domain.rules import Game, RoundParams, WorldState
 from backend.domain.turns import TurnOutcome, resolve_turn
 from backend.domain.views import human_view
-from backend.study.decisions import DecisionPool, DecisionRequest, grid_for
+from backend.study.decisions import DecisionRequest, DecisionResult, grid_for
 from backend.study.errors import Conflict, InvalidRequest
 
 DIRECTIONS = {d.name.lower(): d for d in Direction}
@@ -136,13 +139,26 @@ def initial_world(map_name: str, rules: dict[str, Any]) -> list[Any]:
     return list(game.initial_state())
 
 
-def play_turn(session: Session, round_: Round, *, seq: int, action: str, direction: str,
-              client_rt_ms: float | None, pool: DecisionPool) -> dict[str, Any]:
-    """Apply one proposal and return the participant's reply (the stored one on a repeat)."""
+@dataclass(frozen=True)
+class PendingTurn:
+    """A checked proposal waiting for the robot: what writing the turn needs once it answers.
+    No database connection is held while the robot thinks."""
+
+    round_: Round  # as it was read (detached): only a turn changes it, and the write is
+    seq: int       # guarded by its sequence number, so it is still current if the write lands
+    participant_id: int
+    proposal: int
+    request: DecisionRequest
+    received: datetime
+    started: float  # time.monotonic() when the proposal arrived
+
+
+def begin_turn(round_: Round, *, seq: int, action: str,
+               direction: str) -> PendingTurn | int:
+    """Check a proposal against the round (reads only). Returns the pending turn, or the
+    sequence number of a stored step when ``seq`` repeats the last one (answer it as stored)."""
     if seq == round_.last_seq and seq > 0:
-        stored = repo.step_by_seq(session, round_.id, seq)
-        if stored is not None:
-            return stored.response
+        return seq
     if seq != round_.last_seq + 1:
         raise Conflict(f"expected sequence number {round_.last_seq + 1}, got {seq}",
                        code="stale_sequence", detail={"next_seq": round_.last_seq + 1})
@@ -163,37 +179,50 @@ def play_turn(session: Session, round_: Round, *, seq: int, action: str, directi
                               rules=round_.rules, world=tuple(round_.world),
                               human_action=int(proposal), policy_state=round_.policy_state,
                               seed=turn_seed(round_.seed, round_.turns))
-    decision = pool.decide(request)
-    _hold(round_.policy_settings, started)
-    outcome = resolve_turn(game, state, int(proposal), decision.action)
+    return PendingTurn(round_=round_, seq=seq, participant_id=round_.participant_id,
+                       proposal=int(proposal), request=request, received=received,
+                       started=started)
+
+
+def stored_reply(session: Session, round_id: int, seq: int) -> dict[str, Any]:
+    stored = repo.step_by_seq(session, round_id, seq)
+    if stored is None:
+        raise Conflict("another request changed this round", code="stale_sequence")
+    return stored.response
+
+
+def hold_s(pending: PendingTurn) -> float:
+    """Equal decision time: a condition with ``min_decision_time_s`` answers no sooner, so a
+    fast robot cannot be told apart by its speed. Returns how much longer to wait."""
+    wait = pending.request.settings.get("min_decision_time_s")
+    if not wait:
+        return 0.0
+    return max(0.0, float(wait) - (time.monotonic() - pending.started))
+
+
+def finish_turn(session: Session, pending: PendingTurn, decision: DecisionResult, *,
+                client_rt_ms: float | None) -> dict[str, Any]:
+    """Write the turn (guarded by the round's sequence number, no re-reads) and return the
+    participant's reply. A copy of the request that won the race is answered as it was."""
+    round_, seq = pending.round_, pending.seq
+    game = game_for(round_)
+    outcome = resolve_turn(game, world_of(round_), pending.proposal, decision.action)
     after = outcome.after
+    values: dict[str, Any] = {
+        "last_seq": seq, "world": list(after), "policy_state": decision.policy_state,
+        "turns": round_.turns + 1, "steps_used": after.steps, "falls": after.falls,
+        "detections": after.detections, "reached_goal": after.reached_goal,
+        "interventions": round_.interventions + int(outcome.effective_robot_action.intervenes)}
+    if after.done:
+        values.update(status="finished", score=game.score(after), finished_at=datetime.now(UTC))
+    turns_before = round_.turns
+    for name, value in values.items():  # the detached copy, for the reply's board
+        setattr(round_, name, value)
     turn = turn_view(outcome)
-    reply: dict[str, Any] = {"seq": seq, "turn": turn}
-    finished = after.done
-    claimed = repo.claim_sequence(session, round_.id, expected=round_.last_seq, new=seq)
-    if not claimed:  # a copy of this request won the race: answer as it did
-        session.rollback()
-        stored = repo.step_by_seq(session, round_.id, seq)
-        if stored is None:
-            raise Conflict("another request changed this round", code="stale_sequence")
-        return stored.response
-    round_.last_seq = seq  # the claim above wrote it; keep the loaded object in step
-    round_.world = list(after)
-    round_.policy_state = decision.policy_state
-    round_.turns += 1
-    round_.steps_used = after.steps
-    round_.falls = after.falls
-    round_.detections = after.detections
-    round_.interventions += int(outcome.effective_robot_action.intervenes)
-    round_.reached_goal = after.reached_goal
-    if finished:
-        round_.status = "finished"
-        round_.score = game.score(after)
-        round_.finished_at = datetime.now(UTC)
-    reply["board"] = board(round_)
+    reply: dict[str, Any] = {"seq": seq, "turn": turn, "board": board(round_)}
     info = decision.info
-    session.add(Step(
-        round_id=round_.id, index=round_.turns - 1, seq=seq,
+    step = Step(
+        round_id=round_.id, index=turns_before, seq=seq,
         human_action=action_name(outcome.human_action),
         human_response=outcome.response.name.lower(),
         robot_action=outcome.effective_robot_action.name.lower(),
@@ -202,22 +231,16 @@ def play_turn(session: Session, round_: Round, *, seq: int, action: str, directi
         pos_before=outcome.pos_before, pos_after=outcome.pos_after, fell=outcome.fell,
         revealed=list(cells_of(outcome.newly_revealed)), reward=outcome.reward.total,
         reward_parts=outcome.reward._asdict(), steps_after=after.steps, done=after.done,
-        received_at=received, decided_at=datetime.now(UTC), client_rt_ms=client_rt_ms,
+        received_at=pending.received, decided_at=datetime.now(UTC), client_rt_ms=client_rt_ms,
         decision_ms=decision.seconds * 1000.0, n_sims=decision.n_sims,
         belief=info.get("belief"), decision_info=_jsonable(info), fallback=decision.fallback,
-        response=reply,
-    ))
+        response=reply)
+    # everything is computed before the first write, so SQLite's write turn is short
+    if not repo.advance_round(session, round_.id, expected_seq=seq - 1, values=values):
+        session.rollback()
+        return stored_reply(session, round_.id, seq)
+    session.add(step)
     return reply
-
-
-def _hold(settings: dict[str, Any], started: float) -> None:
-    """Equal decision time: a condition with ``min_decision_time_s`` answers no sooner, so a
-    fast robot cannot be told apart by its speed (this runs in a worker thread)."""
-    wait = settings.get("min_decision_time_s")
-    if wait:
-        remaining = float(wait) - (time.monotonic() - started)
-        if remaining > 0:
-            time.sleep(remaining)
 
 
 def _jsonable(info: dict[str, Any]) -> dict[str, Any]:

@@ -7,11 +7,13 @@ from __future__ import annotations
 import ast
 import contextlib
 import io
+import itertools
 import json
 import random
 import sqlite3
 import statistics
 from dataclasses import fields
+from datetime import datetime
 from pathlib import Path
 from typing import Any
 
@@ -117,6 +119,20 @@ def test_the_summary_matches_the_database(bot_run: tuple[int, dict[str, Any], Pa
     assert [groups[s]["participants"] for s in specs] == [2, 1]
     assert sum(g["moves"] for g in groups.values()) == steps
     assert summary["completion_s"]["max"] >= summary["completion_s"]["median"] > 0
+
+
+def test_arrivals_can_be_spread_out_as_real_participants_trickle_in(tmp_path: Path) -> None:
+    studies = copy_study_config(tmp_path / "studies")
+    with serve(tmp_path, studies) as server:
+        code, out, err = _run_main(["--study", "demo", "--n", "3", "--url", server.url,
+                                    "--seed", "3", "--concurrency", "3",
+                                    "--arrive-over", "3", "--json"])
+        assert code == 0, f"{out}\n{err}\n{server.log_text()[-3000:]}"
+        created = [datetime.fromisoformat(r["created_at"]) for r in _rows(
+            server.database, "SELECT created_at FROM participants ORDER BY created_at")]
+    gaps = [(b - a).total_seconds() for a, b in itertools.pairwise(created)]
+    assert len(gaps) == 2
+    assert all(0.7 <= gap <= 2.5 for gap in gaps), gaps  # one second apart, not at once
 
 
 # --- the command line's failures ------------------------------------------------------------

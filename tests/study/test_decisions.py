@@ -184,12 +184,12 @@ def test_requests_that_find_every_worker_busy_get_the_fallback_not_an_error() ->
     pool = DecisionPool(1, grace_s=5.0, queue_wait_s=0.2)
     try:
         pool.start()
-        results = _decide_together(pool, 3, _timed(1.0))
+        results = _decide_together(pool, 4, _timed(1.0))
     finally:
         pool.close()
     assert all(isinstance(r, DecisionResult) for r in results), results
     fallbacks = [r.fallback for r in results]
-    assert fallbacks.count(None) == 1  # the one that got the worker
+    assert fallbacks.count(None) == 2  # the search and the one queued beside it
     assert all("busy" in f for f in fallbacks if f is not None)
     assert all(r.action == int(RobotAction.NO_ASSIST) for r in results if r.fallback)
 
