@@ -126,8 +126,9 @@ def _descendants(root: int) -> list[int]:
 
 
 def tree_cpu_s(root: int) -> dict[str, float]:
-    """CPU seconds (user + system) used so far by the web process ``root`` and by its
-    descendants (the fork server and the decision workers)."""
+    """CPU seconds (user + system) used so far by the web processes (``root`` and, with
+    ``--workers``, uvicorn's worker processes) and by the decision workers and their fork
+    servers."""
     ticks = os.sysconf("SC_CLK_TCK")
     used: dict[str, float] = {}
     for pid in _descendants(root):
@@ -135,7 +136,11 @@ def tree_cpu_s(root: int) -> dict[str, float]:
             stat = Path(f"/proc/{pid}/stat").read_text()
         except OSError:
             continue
-        name = "web" if pid == root else "planner"
+        try:  # decision workers and their fork server run multiprocessing's forkserver main
+            command = Path(f"/proc/{pid}/cmdline").read_bytes()
+        except OSError:
+            continue
+        name = "planner" if b"forkserver" in command else "web"
         fields = stat.rsplit(")", 1)[1].split()
         used[name] = used.get(name, 0.0) + (int(fields[11]) + int(fields[12])) / ticks
     return used
