@@ -56,7 +56,7 @@ from backend.bots import RunSettings, run_bots  # noqa: E402
 from backend.bots.client import BotResult, RequestTiming  # noqa: E402
 from backend.humans.population import parse_population  # noqa: E402
 from tests.dbs import database_url  # noqa: E402
-from tests.live_server import start_process, wait_until_healthy  # noqa: E402
+from tests.live_server import start_process, stop_process, wait_until_healthy  # noqa: E402
 
 MOVE_PATH = re.compile(r"^/api/v1/rounds/\d+/actions$")
 POPULATION = "static:psi=0.7,theta=beta(60,40)"
@@ -207,12 +207,7 @@ def server(url: str, studies: Path, folder: Path, port: int, workers: int,
                                lambda: log_path.read_text(errors="replace"))
             yield process
         finally:
-            process.terminate()
-            try:
-                process.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait()
+            stop_process(process)
 
 
 # --- the run -----------------------------------------------------------------------------

@@ -73,12 +73,17 @@ def serve(folder: Path, study_dir: Path, *, port: int | None = None,
             wait_until_healthy(server.url, process, server.log_text)
             yield server
         finally:
-            process.terminate()
-            try:
-                process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait()
+            stop_process(process)
+
+
+def stop_process(process: subprocess.Popen[bytes], timeout_s: float = 15.0) -> None:
+    """SIGTERM (the server shuts its workers down cleanly), SIGKILL if it takes too long."""
+    process.terminate()
+    try:
+        process.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
 
 
 def start_process(database: Path, study_dir: Path, port: int, log: IO[bytes], *,
