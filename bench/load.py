@@ -12,6 +12,7 @@ runs ``--participants`` bots through the whole study, and prints one line:
   participants=<n> database=<db> workers=<w> planner_workers=<p> think_ms=<ms> ...
   moves=<n> errors=<n> p50_ms=<float> p95_ms=<float> p99_ms=<float> moves_per_s=<float>
   seconds=<float> peak_rss_mb=<float> web_cpu_s=<float> planner_cpu_s=<float> bots_cpu_s=<float>
+  cores_used=<float> cpu_ms_per_move=<float> ceiling_moves_per_s=<float> cpu_steal_pct=<float>
 
 The bots behave like people, not like a flood: each pauses ``--think-ms`` on average (0.5x to
 1.5x, seeded) after every move, and they arrive evenly over ``--arrive-over`` seconds (a whole
@@ -20,8 +21,11 @@ study takes each of them a few minutes, so all are in it at once). ``--think-ms 
 /api/v1/rounds/{id}/actions`` to its reply, so it includes the robot's decision. Peak memory is
 the resident set of the server process and all its children (web and decision workers),
 sampled every 0.5 s; CPU seconds are the web process's, the decision workers' and this
-process's (the bots share the machine's cores with the server), and ``cpu_steal_pct`` is the
-share of the machine's CPU time a hypervisor gave to someone else during the run.
+process's (the bots share the machine's cores with the server); ``cores_used`` is their sum
+per second of the run, ``cpu_ms_per_move`` their sum per move and ``ceiling_moves_per_s`` the
+rate at which that cost would keep every core of this machine busy (no number of web workers
+can go past it); ``cpu_steal_pct`` is the share of the machine's CPU time a hypervisor gave to
+someone else during the run.
 ``--soak-minutes M`` repeats whole batches for M minutes and adds ``rss_first_mb``,
 ``rss_last_mb`` and ``rss_growth_pct``: the mean RSS of the first and last minute after the
 first batch (start-up and warm-up excluded).
@@ -278,6 +282,9 @@ def run(args: argparse.Namespace) -> str:
             if args.server_log:
                 shutil.copyfile(folder / "server.log", args.server_log)
     lat = moves.latencies_ms
+    bots_cpu_s = time.process_time() - bots_cpu_at
+    cpu_s = server_cpu.get("web", 0.0) + server_cpu.get("planner", 0.0) + bots_cpu_s
+    cpu_ms_per_move = 1000 * cpu_s / max(len(lat), 1)
     line = (f"participants={args.participants} database={args.database} "
             f"workers={args.workers} planner_workers={args.planner_workers} "
             f"think_ms={args.think_ms} arrive_over_s={args.arrive_over:g} batches={batches} "
@@ -288,7 +295,10 @@ def run(args: argparse.Namespace) -> str:
             f"peak_rss_mb={max((mb for _, mb in sampler.samples), default=0.0):.1f} "
             f"web_cpu_s={server_cpu.get('web', 0.0):.1f} "
             f"planner_cpu_s={server_cpu.get('planner', 0.0):.1f} "
-            f"bots_cpu_s={time.process_time() - bots_cpu_at:.1f} "
+            f"bots_cpu_s={bots_cpu_s:.1f} cores_used={cpu_s / elapsed:.2f} "
+            f"cpu_ms_per_move={cpu_ms_per_move:.1f} "
+            # the rate at which this machine's cores would all be busy at that cost
+            f"ceiling_moves_per_s={1000 * (os.cpu_count() or 1) / max(cpu_ms_per_move, 1e-9):.1f} "
             f"cpu_steal_pct={100 * ticks[1] / max(ticks[0], 1):.1f}")
     if args.soak_minutes:
         line += " " + soak_growth(sampler.samples, warm_at)

@@ -8,7 +8,6 @@ snapshot; restore with ``pg_restore``).
 
 from __future__ import annotations
 
-import argparse
 import shutil
 import subprocess
 import sys
@@ -20,6 +19,7 @@ from sqlalchemy.engine import make_url
 
 from backend.db.engine import normalise_url
 from backend.db.ops_queries import sqlite_online_backup, sqlite_path, sqlite_quick_check
+from backend.ops.cli import command_parser, database_url
 
 
 class BackupError(Exception):
@@ -91,22 +91,18 @@ def backup(url: str, out: Path, *, schema: str | None = None) -> Path:
 
 def backup_main(argv: Sequence[str]) -> int:
     """``python -m backend backup``: exit 0 and print the file written, or 1 with the reason."""
-    parser = argparse.ArgumentParser(
-        prog="python -m backend backup", description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="examples:\n  python -m backend backup --out backups/\n"
-               "  STUDY_DATABASE_URL=postgresql://study@db/study python -m backend backup "
-               "--out /srv/backups/\n  python -m backend check --database-url "
-               "sqlite:///backups/study-20261213T224946Z.db   # verify a copy")
+    parser = command_parser("backup", __doc__, [
+        "python -m backend backup --out backups/",
+        "STUDY_DATABASE_URL=postgresql://study@db/study python -m backend backup "
+        "--out /srv/backups/",
+        "python -m backend check --database-url sqlite:///backups/study-20261213T224946Z.db"
+        "   # verify a copy"])
     parser.add_argument("--out", type=Path, default=Path("backups/"),
                         help="a folder (a time-stamped file goes in it), or a new file ending "
                              "in .db (SQLite) or .dump (PostgreSQL); default backups/")
-    parser.add_argument("--database-url", help="default: STUDY_DATABASE_URL (the settings)")
     parser.add_argument("--schema", help="PostgreSQL only: dump just this schema")
     args = parser.parse_args(argv)
-    from backend.settings import Settings
-
-    url = args.database_url or Settings().database_url
+    url = database_url(args)
     try:
         target = backup(url, args.out, schema=args.schema)
     except BackupError as error:

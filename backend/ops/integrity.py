@@ -8,7 +8,6 @@ the study, the participant, the round and what differs.
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import math
 import sys
@@ -17,6 +16,7 @@ from dataclasses import dataclass
 
 from backend.db.ops_queries import RoundRecord, StepRecord, rounds_with_steps, sqlite_path
 from backend.domain import RoundParams
+from backend.ops.cli import command_parser, database_url
 
 SCORE_TOLERANCE = 1e-6
 
@@ -109,19 +109,14 @@ def _short(values: Sequence[int], limit: int = 12) -> str:
 
 def check_main(argv: Sequence[str]) -> int:
     """``python -m backend check``: exit 0 when every round is consistent, 1 otherwise."""
-    parser = argparse.ArgumentParser(
-        prog="python -m backend check", description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="examples:\n  python -m backend check\n"
-               "  python -m backend check --database-url sqlite:///backups/study.db "
-               "--study evaluation")
-    parser.add_argument("--database-url", help="default: STUDY_DATABASE_URL (the settings)")
+    parser = command_parser("check", __doc__, [
+        "python -m backend check",
+        "python -m backend check --database-url sqlite:///backups/study.db --study evaluation"])
     parser.add_argument("--study", help="only this study's rounds (slug)")
     args = parser.parse_args(argv)
     from backend.db.engine import make_engine
-    from backend.settings import Settings
 
-    url = args.database_url or Settings().database_url
+    url = database_url(args)
     source = sqlite_path(url)
     if source is not None and not source.is_file():  # connecting would create an empty file
         print(f"check failed: no SQLite database at {source}", file=sys.stderr)

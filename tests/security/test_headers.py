@@ -16,6 +16,7 @@ from backend.api.app import create_app
 from backend.api.pages import FRONTEND
 from backend.api.security import DOCS_CDN
 from backend.settings import Settings
+from tests.security.crashes import crash_reply
 
 PATHS = ("/", "/health", "/openapi.json", "/study/demo", "/study/no-such-study", "/play",
          "/api/v1/studies/demo", "/api/v1/studies/nope", "/api/v1/me", "/api/v1/rounds/1",
@@ -67,17 +68,8 @@ def test_every_kind_of_response_carries_the_strict_headers(client: TestClient) -
 
 
 def test_a_crash_reply_carries_them_too_and_reveals_nothing(settings: Settings) -> None:
-    app = create_app(settings)
-
-    @app.get("/crash-for-test")
-    def crash() -> None:
-        raise RuntimeError("secret internals")
-
-    with TestClient(app, raise_server_exceptions=False) as client:
-        reply = client.get("/crash-for-test")
-    assert reply.status_code == 500
+    reply = crash_reply(create_app(settings), "secret internals")
     assert reply.json()["error"] == "internal_error"
-    assert "secret internals" not in reply.text and "Traceback" not in reply.text
     assert_strict(reply)
 
 

@@ -2,22 +2,27 @@
 learnt it, what the robot believes, or which map they are on.
 
 Every reply of ``/api/v1/*`` and every ``/play`` page seen while two careful participants
-(both counterbalance orders) walk the demo study (``tests/api/walker.py``) is recorded and
-scanned. The demo has the no-assist, heuristic and Bayes-POMCP robots; the 8x8 studies take
-minutes per walk with in-process planning, so they are left to the bot runs. The scan looks
-for keys that name hidden things, for map names anywhere in the text, and for values: any
-list of cells equal to the true slippery set or the robot's believed set, and any true
-slippery cell the participant is shown as believing without having learnt it."""
+(two counterbalance cells) walk a study (``tests/api/walker.py``) is recorded and scanned, for
+each study this project ships: the demo, the paper's data-collection study (five heuristic
+styles) and its evaluation study (heuristic, Bayes-POMCP and adversarial Bayes-POMCP on 8x8
+maps). The evaluation study's planners are given a small search budget and no minimum decision
+time here (what a robot decides does not change what a reply may contain; the full budget
+takes minutes per walk). The scan looks for keys that name hidden things, for map names
+anywhere in the text, and for values: any list of cells equal to the true slippery set or the
+robot's believed set, and any true slippery cell the participant is shown as believing without
+having learnt it."""
 
 from __future__ import annotations
 
 import json
 import re
+import shutil
 from html.parser import HTMLParser
 from pathlib import Path
 from typing import Any
 
 import pytest
+import yaml
 from fastapi.testclient import TestClient
 from httpx import Response
 from sqlalchemy import select
@@ -116,9 +121,33 @@ def payloads(replies: list[Response]) -> list[tuple[str, Any]]:
     return found
 
 
+SHIPPED_STUDIES = ("demo", "data_collection", "evaluation")
+SMALL_SEARCH = {"n_sims": 20, "max_time_s": 0.05}
+
+
+def quick_study_dir(folder: Path) -> Path:
+    """A copy of ``study_config/`` whose planners search briefly and answer at once."""
+    target = folder / "study_config"
+    shutil.copytree(Settings().study_dir, target)
+    for path in target.glob("*.yaml"):
+        study = yaml.safe_load(path.read_text())
+        for condition in study["conditions"]:
+            condition.pop("min_decision_time_s", None)
+            if "planner" in condition:
+                condition["planner"] = {**condition["planner"], **SMALL_SEARCH}
+        path.write_text(yaml.safe_dump(study, sort_keys=False))
+    return target
+
+
+@pytest.fixture(scope="module")
+def study_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return quick_study_dir(tmp_path_factory.mktemp("leaks"))
+
+
 @pytest.fixture
-def recording(tmp_path: Path) -> Any:
-    settings = Settings(database_url=f"sqlite:///{tmp_path / 'study.db'}", planner_workers=0)
+def recording(tmp_path: Path, study_dir: Path) -> Any:
+    settings = Settings(database_url=f"sqlite:///{tmp_path / 'study.db'}", planner_workers=0,
+                        study_dir=study_dir)
     with RecordingClient(create_app(settings)) as client:
         yield client
 
@@ -131,9 +160,22 @@ def test_the_scan_catches_leaks() -> None:
     assert keys_of({"board": {"robot_believed": []}}) & HIDDEN_KEYS
 
 
-def test_no_reply_reveals_hidden_cells_or_maps(recording: RecordingClient) -> None:
-    walk(recording, "demo")
-    walk(recording, "demo")  # the second participant gets the other counterbalance cell
+def test_the_quick_copy_changes_only_the_search_budget(study_dir: Path) -> None:
+    shipped = {path.name for path in Settings().study_dir.glob("*.yaml")}
+    assert {f"{slug}.yaml" for slug in SHIPPED_STUDIES} == shipped
+    planners = [condition["planner"]
+                for path in study_dir.glob("*.yaml")
+                for condition in yaml.safe_load(path.read_text())["conditions"]
+                if "planner" in condition]
+    assert len(planners) >= 3
+    assert all(planner.items() >= SMALL_SEARCH.items() for planner in planners)
+
+
+@pytest.mark.parametrize("slug", SHIPPED_STUDIES)
+def test_no_reply_reveals_hidden_cells_or_maps(recording: RecordingClient, slug: str) -> None:
+    walk(recording, slug)
+    walk(recording, slug)  # the second participant gets another counterbalance cell
+    config = recording.app.state.study.studies[slug].config  # type: ignore[attr-defined]
     replies = recording.replies
     assert any(r.request.url.path == "/play" and "text/html" in r.headers["content-type"]
                for r in replies)
@@ -145,7 +187,8 @@ def test_no_reply_reveals_hidden_cells_or_maps(recording: RecordingClient) -> No
     assert rounds, "the walk played no round"
     names = set(load_maps())
     assert {r.map_name for r in rounds.values()} <= names
-    assert len({r.policy for r in rounds.values()}) >= 3, "every demo robot should have played"
+    robots = {condition.policy for condition in config.conditions}
+    assert robots <= {r.policy for r in rounds.values()}, "every robot should have played"
     shown_boards = 0
     for where, payload in payloads(replies):
         leaked = keys_of(payload) & (HIDDEN_KEYS | EXTRA_HIDDEN_KEYS)

@@ -18,6 +18,7 @@ from backend.settings import Settings
 from backend.study import flow
 from tests.api.admin_helpers import two_accounts
 from tests.api.walker import greedy_move
+from tests.security.crashes import crash_reply
 from tests.security.participants import enter, to_first_round
 
 SAMPLES = 40
@@ -89,12 +90,4 @@ def test_production_never_runs_in_debug_mode(monkeypatch: pytest.MonkeyPatch,
                                              "admin_accounts": two_accounts()})
     app = create_app(production)
     assert app.debug is False
-
-    @app.get("/crash-for-test")
-    def crash() -> None:
-        raise RuntimeError("internals")
-
-    with TestClient(app, raise_server_exceptions=False) as client:
-        reply = client.get("/crash-for-test")
-    assert reply.status_code == 500
-    assert "internals" not in reply.text and "Traceback" not in reply.text
+    crash_reply(app, "internals")
