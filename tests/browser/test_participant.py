@@ -220,6 +220,37 @@ def test_a_network_failure_during_a_move_logs_exactly_one_step(
     expect(page.locator("#notice")).to_be_hidden()
 
 
+def test_a_locked_database_shows_a_retry_notice_then_the_move_lands_once(
+        page: Page, live_server: LiveServer) -> None:
+    """The server's real answer to a write lock held past its busy timeout is a 503; the page
+    says it is reconnecting (no error page), retries the same move and clears the notice."""
+    _into_first_round(page, live_server, "locked-1")
+    board = board_of(page)
+    answers: list[int] = []
+    page.on("response", lambda r: answers.append(r.status) if "/actions" in r.url else None)
+    locker = sqlite3.connect(live_server.database, isolation_level=None)
+    locker.execute("BEGIN IMMEDIATE")  # another writer holds SQLite's write lock
+    try:
+        page.keyboard.press(ARROWS[_legal_move(board)])
+        expect(page.locator("#notice")).to_be_visible(timeout=30_000)
+        expect(page.locator("#notice")).to_contain_text("Reconnecting")
+        deadline_ms = 30_000
+        while 503 not in answers and deadline_ms > 0:
+            page.wait_for_timeout(250)
+            deadline_ms -= 250
+        assert 503 in answers
+        assert board_of(page)["next_seq"] == board["next_seq"]  # nothing applied meanwhile
+    finally:
+        locker.execute("ROLLBACK")
+        locker.close()
+    wait_for_turn(page, board["next_seq"])
+    expect(page.locator("#notice")).to_be_hidden()
+    assert answers[-1] == 200
+    rows = [r for r in _steps(live_server) if r[0] == board["round_id"]]
+    assert [seq for _, seq, _ in rows] == [board["next_seq"]]
+    assert page.locator("text=Internal Server Error").count() == 0
+
+
 def _away_move(board: dict[str, Any]) -> str | None:
     """A legal move that makes the way to the goal longer: the heuristic robot objects."""
     cols, pos = board["cols"], board["position"]

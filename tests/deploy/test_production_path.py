@@ -18,6 +18,7 @@ import pytest
 from sqlalchemy import create_engine, inspect
 
 from tests.dbs import database_url
+from tests.deploy.sockets import established_sockets, sockets_of
 from tests.live_server import free_port
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -71,31 +72,6 @@ def children(pid: int) -> list[int]:
 
 def cmdline(pid: int) -> str:
     return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
-
-
-def established_sockets(port: int) -> set[str]:
-    """Socket inodes of server-side connections on ``port`` (from /proc/net/tcp)."""
-    inodes = set()
-    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
-        for line in Path(table).read_text().splitlines()[1:]:
-            fields = line.split()
-            local_port = int(fields[1].rsplit(":", 1)[1], 16)
-            if local_port == port and fields[3] == "01":  # 01: ESTABLISHED
-                inodes.add(fields[9])
-    return inodes
-
-
-def sockets_of(pid: int) -> set[str]:
-    inodes = set()
-    for fd in Path(f"/proc/{pid}/fd").iterdir():
-        try:
-            target = os.readlink(fd)
-        except OSError:  # closed meanwhile
-            continue
-        match = re.fullmatch(r"socket:\[(\d+)\]", target)
-        if match:
-            inodes.add(match.group(1))
-    return inodes
 
 
 def wait_healthy(url: str, process: subprocess.Popen[bytes], log: Path) -> None:
