@@ -12,7 +12,8 @@ runs ``--participants`` bots through the whole study, and prints one line:
   participants=<n> database=<db> workers=<w> planner_workers=<p> think_ms=<ms> ...
   moves=<n> errors=<n> p50_ms=<float> p95_ms=<float> p99_ms=<float> moves_per_s=<float>
   seconds=<float> peak_rss_mb=<float> web_cpu_s=<float> planner_cpu_s=<float> bots_cpu_s=<float>
-  cores_used=<float> cpu_ms_per_move=<float> ceiling_moves_per_s=<float> cpu_steal_pct=<float>
+  cores_used=<float> cpu_ms_per_move=<float> ceiling_moves_per_s=<float>
+  machine_busy_pct=<float> cpu_steal_pct=<float>
 
 The bots behave like people, not like a flood: each pauses ``--think-ms`` on average (0.5x to
 1.5x, seeded) after every move, and they arrive evenly over ``--arrive-over`` seconds (a whole
@@ -24,8 +25,9 @@ sampled every 0.5 s; CPU seconds are the web process's, the decision workers' an
 process's (the bots share the machine's cores with the server); ``cores_used`` is their sum
 per second of the run, ``cpu_ms_per_move`` their sum per move and ``ceiling_moves_per_s`` the
 rate at which that cost would keep every core of this machine busy (no number of web workers
-can go past it); ``cpu_steal_pct`` is the share of the machine's CPU time a hypervisor gave to
-someone else during the run.
+can go past it); ``machine_busy_pct`` is the share of the machine's CPU time spent busy by
+anyone (PostgreSQL's server processes included), and ``cpu_steal_pct`` the share a hypervisor
+gave to someone else during the run.
 ``--soak-minutes M`` repeats whole batches for M minutes and adds ``rss_first_mb``,
 ``rss_last_mb`` and ``rss_growth_pct``: the mean RSS of the first and last minute after the
 first batch (start-up and warm-up excluded).
@@ -150,11 +152,13 @@ def tree_cpu_s(root: int) -> dict[str, float]:
     return used
 
 
-def cpu_ticks() -> tuple[int, int]:
-    """(all, stolen) CPU ticks of the machine so far: on a virtual machine the hypervisor
-    may hand some of our cores' time to others, and latency follows."""
+def cpu_ticks() -> tuple[int, int, int]:
+    """(all, idle, stolen) CPU ticks of the machine so far. Idle counts I/O wait too; busy
+    time includes what the bench does not see per process, PostgreSQL's own server processes
+    above all. On a virtual machine the hypervisor may hand some of our cores' time to
+    others, and latency follows."""
     fields = [int(v) for v in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
-    return sum(fields[:8]), fields[7]
+    return sum(fields[:8]), fields[3] + fields[4], fields[7]
 
 
 def tree_rss_mb(root: int) -> float:
@@ -299,7 +303,8 @@ def run(args: argparse.Namespace) -> str:
             f"cpu_ms_per_move={cpu_ms_per_move:.1f} "
             # the rate at which this machine's cores would all be busy at that cost
             f"ceiling_moves_per_s={1000 * (os.cpu_count() or 1) / max(cpu_ms_per_move, 1e-9):.1f} "
-            f"cpu_steal_pct={100 * ticks[1] / max(ticks[0], 1):.1f}")
+            f"machine_busy_pct={100 * (ticks[0] - ticks[1] - ticks[2]) / max(ticks[0], 1):.1f} "
+            f"cpu_steal_pct={100 * ticks[2] / max(ticks[0], 1):.1f}")
     if args.soak_minutes:
         line += " " + soak_growth(sampler.samples, warm_at)
     return line
