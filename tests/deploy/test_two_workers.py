@@ -20,13 +20,11 @@ import pytest
 from sqlalchemy import func, select
 
 from backend.bots import RunSettings, run_bots
-from backend.db import repo
 from backend.db.engine import make_engine, session_factory
 from backend.db.models import Participant, Round
 from backend.db.ops_queries import rounds_with_steps
 from backend.humans.population import parse_population
 from backend.ops.integrity import check
-from backend.study.replay import decisions_reproduced, replay_round
 from tests.api.walker import walk
 from tests.dbs import database_url
 from tests.deploy.sockets import process_serving
@@ -37,6 +35,7 @@ from tests.live_server import (
     stop_process,
     wait_until_healthy,
 )
+from tests.replays import assert_rounds_replay
 
 BOTS = 6
 STARTED = re.compile(rb"Started server process \[(\d+)\]")
@@ -169,10 +168,6 @@ def test_a_participant_moves_between_workers_while_bots_play(server: TwoWorkerSe
             assert completed == BOTS + 1
             rounds = session.scalars(select(Round)).all()
             assert report.rounds == len(rounds) > BOTS
-            for round_ in rounds:
-                replay = replay_round(session, round_.id)
-                assert replay["consistent"], (round_.id, replay["mismatches"])
-                assert decisions_reproduced(round_, list(repo.steps_of(session, round_.id))) \
-                    == [], round_.id
+            assert_rounds_replay(session, rounds)
     finally:
         engine.dispose()

@@ -13,13 +13,12 @@ from sqlalchemy import func, select
 
 from backend.bots import RunSettings, run_bots
 from backend.bots.client import BotResult, RequestTiming
-from backend.db import repo
 from backend.db.engine import make_engine, session_factory
 from backend.db.models import Participant, Round, Step
 from backend.humans.population import parse_population
-from backend.study.replay import decisions_reproduced, replay_round
 from tests.faults.restartable import RestartableServer, write_crash_study
 from tests.live_server import free_port
+from tests.replays import assert_rounds_replay
 
 MOVE = re.compile(r"^/api/v1/rounds/(\d+)/actions$")
 BOTS = 6
@@ -93,10 +92,6 @@ def test_kill_9_mid_run_loses_nothing_acknowledged(tmp_path: Path) -> None:
             assert completed == BOTS
             rounds = session.scalars(select(Round)).all()
             assert rounds and all(r.status == "finished" for r in rounds)
-            for round_ in rounds:
-                replay = replay_round(session, round_.id)
-                assert replay["consistent"], (round_.id, replay["mismatches"])
-                steps = list(repo.steps_of(session, round_.id))
-                assert decisions_reproduced(round_, steps) == [], round_.id
+            assert_rounds_replay(session, rounds)
     finally:
         engine.dispose()
