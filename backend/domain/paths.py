@@ -23,10 +23,11 @@ class DistanceOracle:
     """Goal distances for one map, for any set of blocked cells. Not thread-safe by design:
     each planner/search owns its oracle (creating one is cheap)."""
 
-    __slots__ = ("_best_cache", "_cache", "_goal", "_max_entries", "_next_cache", "_size",
-                 "_table")
+    __slots__ = ("_best_cache", "_cache", "_goal", "_layout", "_max_entries", "_next_cache",
+                 "_size", "_table")
 
     def __init__(self, layout: Layout, *, max_entries: int = 4096) -> None:
+        self._layout = layout
         self._table = layout.step_table
         self._goal = layout.goal
         self._size = layout.size
@@ -34,6 +35,10 @@ class DistanceOracle:
         self._next_cache: dict[int, tuple[int, ...]] = {}
         self._best_cache: dict[int, tuple[tuple[int, ...], ...]] = {}
         self._max_entries = max_entries
+
+    def serves(self, layout: Layout) -> bool:
+        """Whether this oracle answers for ``layout`` (same grid, goal and holes)."""
+        return layout is self._layout or layout == self._layout
 
     def distances(self, blocked: int) -> tuple[int, ...]:
         """Moves from each cell to the goal avoiding ``blocked`` (the goal itself is never

@@ -13,6 +13,11 @@ The per-turn reward is ``-cost - alpha*fell - rho*detected + kappa*reached_goal`
 score ``max_steps + sum(turn rewards)`` equals Equation 3 exactly. The round ends at the goal or
 when ``max_steps`` steps are used. The robot never intervenes on a detection (the rules treat any
 answer to one as no-assist), and a take-control move that equals the human's move is no-assist.
+
+The paper's intervention rules (the original implementation forced them on its planner, and the
+heuristic obeys them by design) are round parameters, on by default: the robot cannot intervene
+right after an interruption (the team did not move) nor right after a detection; an intervention
+then is carried out as no-assist. So no robot can stop a persistent human twice in a row.
 """
 
 from __future__ import annotations
@@ -40,6 +45,10 @@ class RoundParams:
     detection_steps: int = 2
     interruption_steps: int = 1
     sensor_limit: int | None = None  # None = unlimited uses per round
+    # the paper's intervention rules: no intervention on the turn after an interruption (the
+    # team did not move) or after a detection
+    cede_after_interruption: bool = True
+    cede_after_detection: bool = True
 
     def __post_init__(self) -> None:
         if self.max_steps < 1:
@@ -92,11 +101,16 @@ class Game:
     apply; a planner that must not know the truth builds a Game over a map of its beliefs.
     A Game keeps small look-up caches, so each thread or process uses its own."""
 
-    def __init__(self, grid: GridMap, params: RoundParams | None = None) -> None:
+    def __init__(self, grid: GridMap, params: RoundParams | None = None, *,
+                 oracle: DistanceOracle | None = None) -> None:
+        """``oracle`` shares one distance cache between Games on the same layout (a planner
+        keeps many sampled worlds of one map)."""
         self.grid = grid
         self.layout: Layout = grid.layout
         self.params = params or RoundParams()
-        self.oracle = DistanceOracle(self.layout)
+        if oracle is not None and not oracle.serves(self.layout):
+            raise DomainError("the shared distance oracle belongs to another layout")
+        self.oracle = oracle if oracle is not None else DistanceOracle(self.layout)
         self._slippery = grid.slippery
         self._h_perc = grid.human_perceived_slippery
         self._r_perc = grid.robot_perceived_slippery
@@ -111,6 +125,8 @@ class Game:
         self._alpha, self._rho, self._kappa = p.alpha, p.rho, p.kappa
         self._start, self._goal = self.layout.start, self.layout.goal
         self._robot_table: tuple[int, ...] = ()
+        self._cede_interrupt = p.cede_after_interruption
+        self._cede_detect = p.cede_after_detection
 
     # --- state ---------------------------------------------------------------------------
     def initial_state(self) -> WorldState:
@@ -171,6 +187,13 @@ class Game:
             raise IllegalActionError("not enough steps are left to use the sensor")
         return act
 
+    def can_intervene(self, s: WorldState) -> bool:
+        """Whether an intervention on the next proposed move would take effect (the paper's
+        rules: not right after an interruption, nor right after a detection)."""
+        if self._cede_interrupt and _INTERRUPT[s.prev_robot]:
+            return False
+        return not (self._cede_detect and s.prev_human >= 4)
+
     # --- the robot's own move ------------------------------------------------------------
     def robot_direction(self, s: WorldState) -> Direction:
         """The robot's take-control move: one step along its shortest path on its own map,
@@ -196,11 +219,15 @@ class Game:
     def step(self, s: WorldState, human: int, robot: int) -> tuple[WorldState, float]:
         """Apply one turn without validation (callers pass legal actions): the planner's hot
         path. Returns the next state and the turn's reward. The state records the robot's
-        answer after two normalisations: detections are never intervened on, and a
+        answer after its normalisations: detections are never intervened on, nor is the move
+        after an interruption or a detection (when the round's rules say so), and a
         take-control that makes the human's own move is no-assist."""
         robot_dir = -1
         if human >= 4:
             robot = 0
+        elif robot and ((self._cede_interrupt and _INTERRUPT[s.prev_robot])
+                        or (self._cede_detect and s.prev_human >= 4)):
+            robot = 0  # the paper's rules: the robot cedes to the human this turn
         elif _TAKE_CONTROL[robot]:
             robot_dir = self._robot_dir(s)
             if robot_dir == human:

@@ -53,6 +53,9 @@ class RobotView:
     believed_slippery: int  # the robot's own (possibly wrong) knowledge
     response: HumanResponse  # how the proposal relates to the robot's last intervention
     robot_direction: Direction  # where the robot would move if it took control
+    # False when the rules carry out any answer as no-assist (a detection, or the turn right
+    # after an interruption or a detection under the paper's intervention rules)
+    can_intervene: bool = True
 
     @property
     def pos(self) -> int:
@@ -94,4 +97,5 @@ def robot_view(game: Game, s: WorldState, human_action: HumanAction) -> RobotVie
         response=classify_response(s.prev_robot, s.prev_human, s.prev_robot_dir,
                                    int(human_action)),
         robot_direction=game.robot_direction(s),
+        can_intervene=not human_action.is_detect and game.can_intervene(s),
     )
