@@ -35,7 +35,7 @@ def main() -> None:
     args = parser.parse_args()
     users = POPULATIONS["expertise"]
     specs = [EpisodeSpec(a, args.map, s, "expertise", u, n_sims=args.sims, max_steps=80,
-                         robot_knowledge="robot", rollout=args.rollout)
+                         world_model="belief", rollout=args.rollout)
              for s in range(args.seeds) for u in users for a in AGENTS]
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         rows = list(pool.map(play_episode, specs, chunksize=4))

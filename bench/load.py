@@ -67,7 +67,7 @@ from tests.live_server import start_process, stop_process, wait_until_healthy  #
 MOVE_PATH = re.compile(r"^/api/v1/rounds/\d+/actions$")
 POPULATION = "static:psi=0.7,theta=beta(60,40)"
 SAMPLE_EVERY_S = 0.5
-PLANNER = {"n_sims": 100, "robot_knowledge": "robot"}
+PLANNER = {"n_sims": 100, "world_model": "belief"}
 
 
 def load_study() -> dict[str, object]:

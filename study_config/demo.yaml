@@ -35,6 +35,8 @@ rules:
   rho: 2
   kappa: 30
   sensor_limit: 3
+  cede_after_interruption: true   # the paper's rule: no intervention right after an interruption
+  cede_after_detection: true      # the paper's rule: no intervention right after a sensor check
 
 conditions:
   - id: interrupt_explain
@@ -47,7 +49,7 @@ conditions:
     planner:
       n_sims: 100
       max_time_s: 0.5
-      robot_knowledge: robot
+      world_model: belief   # sampled worlds from the robot's belief about the map
       explain: true
 
 rounds_per_condition: 1

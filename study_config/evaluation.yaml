@@ -57,6 +57,8 @@ rules:
   detection_steps: 2
   interruption_steps: 1
   sensor_limit: 5
+  cede_after_interruption: true   # the paper's rule: no intervention right after an interruption
+  cede_after_detection: true      # the paper's rule: no intervention right after a sensor check
 
 conditions:
   - id: heuristic
@@ -71,7 +73,7 @@ conditions:
     planner: &planner
       n_sims: 1000000
       max_time_s: 1.0
-      robot_knowledge: robot
+      world_model: belief   # sampled worlds from the robot's belief about the map
       explain: true
   - id: adv_bayes_pomcp
     label: "Robot C"

@@ -28,7 +28,7 @@ from typing import NamedTuple
 from backend.domain.actions import HumanAction
 from backend.domain.errors import DomainError, IllegalActionError
 from backend.domain.grid import Direction, GridMap, Layout
-from backend.domain.paths import DistanceOracle
+from backend.domain.paths import UNREACHABLE, DistanceOracle
 
 _TAKE_CONTROL = (False, False, True, False, True)  # indexed by RobotAction
 _INTERRUPT = (False, True, False, True, False)
@@ -124,7 +124,7 @@ class Game:
         self._interruption_steps = p.interruption_steps
         self._alpha, self._rho, self._kappa = p.alpha, p.rho, p.kappa
         self._start, self._goal = self.layout.start, self.layout.goal
-        self._robot_table: tuple[int, ...] = ()
+        self._robot_dist: tuple[int, ...] = ()
         self._cede_interrupt = p.cede_after_interruption
         self._cede_detect = p.cede_after_detection
 
@@ -197,20 +197,28 @@ class Game:
     # --- the robot's own move ------------------------------------------------------------
     def robot_direction(self, s: WorldState) -> Direction:
         """The robot's take-control move: one step along its shortest path on its own map,
-        avoiding holes and cells it believes slippery. If it believes the goal unreachable it
-        avoids only the holes (a path that exists on every valid map)."""
+        avoiding holes and cells it believes slippery (ties: the first in Direction order).
+        If it believes the goal unreachable it avoids only the holes and the cells known to
+        be slippery (a fall or the sensor showed them): that way exists on every valid map,
+        and the robot never walks into a cell it has seen the team fall into."""
         return Direction(self._robot_dir(s))
 
     def _robot_dir(self, s: WorldState) -> int:
         holes = self.layout.holes
-        blocked = holes | (s.robot_seen & ~s.revealed & self._r_perc) | (s.revealed
-                                                                         & self._slippery)
+        known = s.revealed & self._slippery
+        blocked = holes | (s.robot_seen & ~s.revealed & self._r_perc) | known
         if blocked != self._robot_key:  # the robot's knowledge rarely changes within a search
             self._robot_key = blocked
-            self._robot_table = self.oracle.next_table(blocked)
-        direction = self._robot_table[s.pos]
-        if direction < 0:
-            direction = self.oracle.next_table(holes)[s.pos]
+            self._robot_dist = self.oracle.distances(blocked)
+        dist = self._robot_dist
+        if dist[s.pos] >= UNREACHABLE:
+            dist = self.oracle.distances(holes | known)
+        row = self._step_table[s.pos]
+        best, direction = UNREACHABLE, -1
+        for d in range(4):
+            nxt = row[d]
+            if nxt >= 0 and dist[nxt] < best:
+                best, direction = dist[nxt], d
         if direction < 0:  # only on a map whose goal is cut off by holes
             raise DomainError(f"{self.layout.name}: the goal cannot be reached from {s.pos}")
         return direction

@@ -1,12 +1,17 @@
 """The human-robot team as a generative model for Bayes-POMCP (and its variants).
 
-The augmented state is (world state, the human's pending proposal, compliance counts). A
-robot action moves the world by the known rules; the next human action is then sampled from the
-counts (Supplementary Algorithm 2, Step): after an intervention the simulated human complies
-with the predictive probability of its counts, otherwise it opposes or uses the sensor (equally
-likely by default), and the counts record the simulated response. Outside interventions it moves
-epsilon-greedily along a shortest path on what it knows. The observation is that next human
-action; given the history, the model's world is deterministic, so it keys the tree.
+The augmented state is (world state, the human's pending proposal, compliance counts, the
+world's map). The map is one complete world (truth and both agents' perception errors), drawn
+by the policy from the robot's belief about the map (``backend.planning.worlds``), so falls,
+sensor readings and what each agent sees on the way happen as that world says; the model's own
+``game`` is the default world for states that name none. A robot action moves the world by the
+rules; the next human action is then sampled from the counts (Supplementary Algorithm 2,
+Step): after an intervention the simulated human complies with the predictive probability of
+its counts, otherwise it opposes or uses the sensor (equally likely by default), and the counts
+record the simulated response. Outside interventions it moves epsilon-greedily along a shortest
+path on what it believes in that world. The observation is what the robot learns from a turn:
+the next human action, whether the team fell, and the robot's readings of the cells around the
+team (``observation`` packs them into one int), so the tree filters worlds by what happens.
 """
 
 from __future__ import annotations
@@ -33,6 +38,23 @@ class TeamState(NamedTuple):
     world: WorldState
     human: int  # the human's pending proposal (-1 once the round is over)
     counts: tuple[int, ...]  # compliance counts, ``categories`` per intervention type
+    game: Game | None = None  # the sampled world's rules; None: the model's own game
+
+
+def observation(game: Game, world: WorldState, human: int) -> int:
+    """What the robot observes after a turn, as one int: the human's next action, whether the
+    team fell, and the robot's readings of the cells around the team."""
+    readings = game.robot_believed(world) & game.layout.around[world.pos]
+    return pack_observation(readings, world.prev_fell, human)
+
+
+def pack_observation(readings: int, fell: bool, human: int) -> int:
+    return (readings << 5) | (16 if fell else 0) | (human + 1)
+
+
+def observed_human(obs: int) -> int:
+    """The human action an observation records (-1: none, the round ended)."""
+    return -1 if obs < 0 else (obs & 15) - 1
 
 
 @dataclass(frozen=True)
@@ -48,6 +70,9 @@ class HumanSimConfig:
     learn_compliance: bool = True
     random_walk: bool = False
     categories: int = 2
+    # a random move avoids holes and cells the human believes slippery when another exists
+    # (no one walks into what they can see on purpose); False: any legal move
+    safe_random_moves: bool = True
 
     def __post_init__(self) -> None:
         if not 0 <= self.epsilon <= 1 or not 0 <= self.detect_share <= 1:
@@ -76,10 +101,13 @@ class TeamModel:
         self._greedy_key = -1
         self._greedy: tuple[tuple[int, ...], ...] = ()
         self._moves = tuple(tuple(d for d in range(4) if row[d] >= 0) for row in self._table)
+        self._walks: dict[tuple[int, int, int, int], tuple[float, int]] = {}
 
     # --- protocol ------------------------------------------------------------------------
     def actions(self, state: TeamState) -> tuple[int, ...]:
-        return _NO_ASSIST_ONLY if state.human >= 4 else self.robot_actions
+        if state.human >= 4 or not (state.game or self.game).can_intervene(state.world):
+            return _NO_ASSIST_ONLY  # the rules carry out any answer as no-assist
+        return self.robot_actions
 
     def default_action(self, state: TeamState) -> int:
         """Letting the human's move through: what the robot does unless intervening pays."""
@@ -87,11 +115,14 @@ class TeamModel:
 
     def step(self, state: TeamState, action: int,
              rng: random.Random) -> tuple[TeamState, int, float, bool]:
-        world, reward = self.game.step(state.world, state.human, action)
+        game = state.game or self.game
+        world, reward = game.step(state.world, state.human, action)
         if world.done:
-            return TeamState(world, -1, state.counts), _OBS_TERMINAL, self.sign * reward, True
-        human, counts = self.sample_human(world, state.counts, rng)
-        return TeamState(world, human, counts), human, self.sign * reward, False
+            return (TeamState(world, -1, state.counts, state.game), _OBS_TERMINAL,
+                    self.sign * reward, True)
+        human, counts = self.sample_human(world, state.counts, rng, game)
+        return (TeamState(world, human, counts, state.game), observation(game, world, human),
+                self.sign * reward, False)
 
     def rollout(self, state: TeamState, rng: random.Random, depth: int, max_depth: int,
                 gamma: float) -> float:
@@ -99,11 +130,12 @@ class TeamModel:
         or, with ``rollout="estimate"``, use ``estimate`` instead of simulating."""
         if self.rollout_kind == "estimate":
             return self.estimate(state, depth, max_depth, gamma)
-        step = self.game.step
+        game = state.game or self.game
+        step = game.step
         sample = self.sample_human
         move = self._move
         sign = self.sign
-        world, human, counts = state
+        world, human, counts = state.world, state.human, state.counts
         options = self.robot_actions if self.rollout_kind == "uniform" else _NO_ASSIST_ONLY
         n_options = len(options)
         total, discount = 0.0, 1.0
@@ -114,52 +146,115 @@ class TeamModel:
             if world.done:
                 break
             if world.prev_robot:
-                human, counts = sample(world, counts, rng)
+                human, counts = sample(world, counts, rng, game)
             else:  # no intervention to respond to: a free move (skips a call)
-                human = move(world, -1, rng)
+                human = move(world, -1, rng, game)
             discount *= gamma
             depth += 1
         return total
 
     def estimate(self, state: TeamState, depth: int, max_depth: int, gamma: float) -> float:
-        """A leaf's value without a rollout: the pending human action is carried out (the
-        robot lets it through, so a simulated response such as moving back after a
-        take-control counts), then the team is assumed to walk the robot's shortest path,
-        slowed by the assumed human's random moves (each costs about two more moves): -1 per
-        step, plus the goal bonus if it is reached within the search horizon."""
-        world = state.world
-        value = 0.0
-        if state.human >= 0 and depth <= max_depth:
-            world, reward = self.game.step(world, state.human, 0)
-            value = self.sign * reward
-            depth += 1
-            if world.done:
-                return value
-            return value + gamma * self._walk_value(world, depth, max_depth, gamma)
-        return self._walk_value(world, depth, max_depth, gamma)
+        """A leaf's value without a rollout, on the state's world, under a steering robot: the
+        pending human action is answered as that robot would (it takes control when the move
+        leaves its own shortest path and the rules let it intervene, otherwise the move goes
+        through, so a fall, or a persistent human's repeat after an interruption, counts),
+        then the robot steers along its shortest path on its own beliefs, reading the cells
+        around it as it goes and falling wherever that world is slippery (each fall costs
+        ``alpha``, restarts the walk at the start and teaches the robot the cell): -1 per
+        step, plus the goal bonus if the goal is reached within the round's remaining steps.
+        The walk is valued to the end of the round, not to the search horizon, so the
+        distance to the goal shapes every leaf."""
+        game = state.game or self.game
+        world, human = state.world, state.human
+        if human < 0 or depth > max_depth:
+            return self._walk_value(game, world, gamma)
+        robot = 0
+        if human < 4 and game.can_intervene(world) and game.robot_direction(world) != human:
+            robot = int(RobotAction.TAKE_CONTROL)
+        world, reward = game.step(world, human, robot)
+        value = self.sign * reward
+        if world.done:
+            return value
+        return value + gamma * self._walk_value(game, world, gamma)
 
-    def _walk_value(self, world: WorldState, depth: int, max_depth: int, gamma: float) -> float:
-        game = self.game
-        dist = game.oracle.distances(self._holes | game.robot_believed(world))[world.pos]
+    def _walk_value(self, game: Game, world: WorldState, gamma: float) -> float:
         params = game.params
-        horizon = min(max_depth - depth + 1, params.max_steps - world.steps)
-        if horizon <= 0:
+        left = params.max_steps - world.steps
+        if left <= 0:
             return 0.0
-        moves = dist * (1.0 + 2.0 * self.sim.epsilon) if dist < UNREACHABLE else math.inf
-        n = min(horizon, math.ceil(moves)) if moves < math.inf else horizon
-        value = -(n if gamma == 1 else (1 - gamma**n) / (1 - gamma))
-        if moves <= horizon:
+        moves, falls = self._robot_walk(game, world)
+        n = left if moves > left else math.ceil(moves)
+        value = -(n if gamma == 1 else (1 - gamma**n) / (1 - gamma)) - params.alpha * falls
+        if moves <= left:
             value += gamma ** n * params.kappa
         return self.sign * value
 
+    def _robot_walk(self, game: Game, world: WorldState) -> tuple[float, int]:
+        """(moves, falls) of the robot steering along its shortest path from ``world``'s cell
+        in ``game``'s world: it reads the cells around it as it goes (through its errors in
+        that world) and reroutes when its beliefs change; a fall restarts the walk at the
+        start and reveals the cell. Moves is infinite when no way is left."""
+        key = (id(game), world.robot_seen, world.revealed, world.pos)
+        found = self._walks.get(key)
+        if found is not None:
+            return found
+        lay = game.layout
+        holes, table, around, goal, start = self._holes, self._table, lay.around, lay.goal, \
+            lay.start
+        grid = game.grid
+        slippery = grid.slippery
+        readings = grid.robot_perceived_slippery
+        distances = self._oracle.distances
+        known = game.robot_believed(world)
+        fallen = world.revealed & slippery  # what the robot's move never enters
+        seen = world.robot_seen
+        cell, moves, falls = world.pos, 0, 0
+        dist = distances(holes | known)
+        result: tuple[float, int] = (math.inf, 0)
+        while moves < 4 * lay.size and falls < 8:
+            new = around[cell] & ~seen
+            if new:
+                seen |= new
+                if readings & new:
+                    known |= readings & new
+                    dist = distances(holes | known)
+            if dist[cell] >= UNREACHABLE:
+                dist = distances(holes | fallen)  # the robot's own move falls back to this
+                if dist[cell] >= UNREACHABLE:
+                    break
+            here = dist[cell]
+            for nxt in table[cell]:
+                if nxt >= 0 and dist[nxt] < here:
+                    break
+            moves += 1
+            if slippery >> nxt & 1:
+                falls += 1
+                known |= 1 << nxt
+                fallen |= 1 << nxt
+                dist = distances(holes | known)
+                cell = start
+            elif nxt == goal:
+                result = (float(moves), falls)
+                break
+            else:
+                cell = nxt
+                if known >> nxt & 1:  # walking on a cell shows it safe
+                    known &= ~(1 << nxt)
+                    dist = distances(holes | known)
+        if len(self._walks) > 50_000:
+            self._walks.clear()
+        self._walks[key] = result
+        return result
+
     # --- the imagined human --------------------------------------------------------------
-    def sample_human(self, world: WorldState, counts: tuple[int, ...],
-                     rng: random.Random) -> tuple[int, tuple[int, ...]]:
+    def sample_human(self, world: WorldState, counts: tuple[int, ...], rng: random.Random,
+                     game: Game | None = None) -> tuple[int, tuple[int, ...]]:
         """The next human action after ``world`` (which records the robot's last answer) and
-        the counts updated with the simulated response."""
+        the counts updated with the simulated response, in ``game``'s world."""
+        game = game or self.game
         robot = world.prev_robot
         if robot == 0 or world.prev_human < 0:
-            return self._move(world, -1, rng), counts
+            return self._move(world, -1, rng, game), counts
         sim = self.sim
         k = sim.categories
         base = (robot - 1) * k
@@ -177,12 +272,12 @@ class TeamModel:
         if self._table[world.pos][opposing] < 0:
             category = 0  # e.g. the robot's move ended in a fall: there is no way back
         if category == 0:
-            action = self._move(world, opposing, rng)
+            action = self._move(world, opposing, rng, game)
         else:
             detect = category == 2 or (category == 1 and (k == 2 or not sim.learn_compliance)
                                        and rng.random() < sim.detect_share)
             action = opposing
-            if detect and self.game.can_detect(world):
+            if detect and game.can_detect(world):
                 direction = world.prev_human & 3
                 if self._table[world.pos][direction] >= 0:
                     action = 4 + direction
@@ -198,34 +293,39 @@ class TeamModel:
             counts = (*counts[:i], counts[i] + 1, *counts[i + 1:])
         return action, counts
 
-    def _move(self, world: WorldState, exclude: int, rng: random.Random) -> int:
+    def _move(self, world: WorldState, exclude: int, rng: random.Random,
+              game: Game | None = None) -> int:
         pos = world.pos
         sim = self.sim
-        if not sim.random_walk and rng.random() >= sim.epsilon:
-            blocked = self._holes | self.game.human_believed(world)
-            if blocked != self._greedy_key:  # knowledge rarely changes within a search
-                self._greedy_key = blocked
-                self._greedy = self._oracle.best_table(blocked)
-            best = self._greedy[pos]
-            if exclude >= 0 and exclude in best:
-                best = tuple(d for d in best if d != exclude)
-            if best:
-                return best[0] if len(best) == 1 else best[int(rng.random() * len(best))]
-            if exclude < 0:  # no path on its knowledge: wander
-                options = self._moves[pos]
-                return options[int(rng.random() * len(options))]
-            return self._ranked_move(world, exclude, rng)
         options = self._moves[pos]
         if exclude >= 0 and exclude in options and len(options) > 1:
             options = tuple(d for d in options if d != exclude)
+        if not sim.random_walk:
+            blocked = self._holes | (game or self.game).human_believed(world)
+            if rng.random() >= sim.epsilon:
+                if blocked != self._greedy_key:  # knowledge rarely changes within a search
+                    self._greedy_key = blocked
+                    self._greedy = self._oracle.best_table(blocked)
+                best = self._greedy[pos]
+                if exclude >= 0 and exclude in best:
+                    best = tuple(d for d in best if d != exclude)
+                if best:
+                    return best[0] if len(best) == 1 else best[int(rng.random() * len(best))]
+                if exclude >= 0:
+                    return self._ranked_move(world, exclude, rng, blocked)
+                # no path on its knowledge: wander (below)
+            if sim.safe_random_moves:
+                row = self._table[pos]
+                options = tuple(d for d in options if not blocked >> row[d] & 1) or options
         return options[int(rng.random() * len(options))]
 
-    def _ranked_move(self, world: WorldState, exclude: int, rng: random.Random) -> int:
+    def _ranked_move(self, world: WorldState, exclude: int, rng: random.Random,
+                     blocked: int) -> int:
         """The best move other than ``exclude`` (the greedy move itself was excluded)."""
         options = self._moves[world.pos]
         if len(options) > 1:
             options = tuple(d for d in options if d != exclude)
-        dist = self._oracle.distances(self._holes | self.game.human_believed(world))
+        dist = self._oracle.distances(blocked)
         row = self._table[world.pos]
         best = min(dist[row[d]] for d in options)
         chosen = [d for d in options if dist[row[d]] == best]

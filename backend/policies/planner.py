@@ -7,9 +7,18 @@ All three are one ``PlannerPolicy`` with different switches (see the factories a
 * Adv-Bayes-POMCP: the same, maximising the negated team reward.
 * POMCP: no human model (simulated responses are a fair coin) and no belief update.
 
-``robot_knowledge`` selects what the planner's simulator knows about the map: ``"robot"``
-(honest: the robot's own, possibly wrong, knowledge; unseen cells count as safe) or
-``"true_map"`` (the original implementation's shortcut, kept for comparison; needs the map).
+``world_model`` selects the worlds the planner's simulator plays in:
+
+* ``"belief"`` (the default): complete worlds sampled from the robot's belief about the map
+  (its readings, what has been revealed and a perception model, ``MapPrior``); root particles
+  pair them with the compliance counts, so the search weighs the chance that a cell the robot
+  reads as slippery is safe, and the reverse;
+* ``"robot_map"``: one world in which the robot's beliefs are the truth (cells it reads as
+  slippery are certain falls, unseen cells safe), the earlier default, kept for comparison;
+* ``"true_map"``: the true map (the original implementation's shortcut; needs the map). With
+  the user's compliance as ``compliance_prior`` this is the oracle used as an upper bound.
+
+Every decision records the setting.
 """
 
 from __future__ import annotations
@@ -22,6 +31,7 @@ from typing import Any, Literal
 
 from backend.domain.actions import HumanResponse, RobotAction
 from backend.domain.grid import GridMap, Layout
+from backend.domain.paths import DistanceOracle
 from backend.domain.rules import Game, RoundParams
 from backend.domain.views import RobotView
 from backend.planning.compliance import ComplianceBelief
@@ -32,10 +42,13 @@ from backend.planning.team_model import (
     HumanSimConfig,
     TeamModel,
     TeamState,
+    pack_observation,
 )
+from backend.planning.worlds import MapPrior, RobotKnowledge, WorldSampler
 from backend.policies.base import RobotDecision
 
-Knowledge = Literal["robot", "true_map"]
+WorldModel = Literal["belief", "robot_map", "true_map"]
+WORLD_MODELS = ("belief", "robot_map", "true_map")
 
 
 @dataclass(frozen=True)
@@ -46,17 +59,24 @@ class PlannerPolicyConfig:
     n_particles: int = 1000
     sign: float = 1.0  # -1: adversarial
     update_belief: bool = True
-    robot_knowledge: Knowledge = "robot"
+    world_model: WorldModel = "belief"
+    n_worlds: int = 32  # complete worlds sampled per decision ("belief")
+    map_prior: MapPrior = field(default_factory=MapPrior)
+    # the compliance counts every particle starts from (default Beta(1,1) per type)
+    compliance_prior: tuple[int, ...] | None = None
     robot_actions: tuple[int, ...] = ALL_ROBOT_ACTIONS
     reuse_tree: bool = True
-    # How new leaves are valued: "uniform" (the paper's rollouts with uniformly random robot
-    # answers; the default), "no_assist" (rollouts without interventions) or "estimate" (a
-    # closed form: about 5x faster; see docs/simulation-results.md for how it compares).
-    rollout: str = "uniform"
+    # How new leaves are valued: "estimate" (the default: the pending move, then the sampled
+    # world's safe shortest path to the goal, valued to the end of the round), "uniform" (the
+    # paper's rollouts with uniformly random robot answers) or "no_assist" (rollouts without
+    # interventions); see docs/simulation-results.md for how they compare.
+    rollout: str = "estimate"
 
     def __post_init__(self) -> None:
-        if self.robot_knowledge not in ("robot", "true_map"):
-            raise ValueError("robot_knowledge must be 'robot' or 'true_map'")
+        if self.world_model not in WORLD_MODELS:
+            raise ValueError(f"world_model must be one of {', '.join(WORLD_MODELS)}")
+        if self.n_worlds < 1:
+            raise ValueError("n_worlds must be at least 1")
         if not self.robot_actions or any(a not in ALL_ROBOT_ACTIONS for a in self.robot_actions):
             raise ValueError("robot_actions must be a non-empty subset of the robot actions")
         if int(RobotAction.NO_ASSIST) not in self.robot_actions:
@@ -69,8 +89,8 @@ class PlannerPolicyConfig:
 
 class PlannerPolicy:
     def __init__(self, config: PlannerPolicyConfig, *, true_map: GridMap | None = None) -> None:
-        if config.robot_knowledge == "true_map" and true_map is None:
-            raise ValueError("robot_knowledge='true_map' needs the true map")
+        if config.world_model == "true_map" and true_map is None:
+            raise ValueError("world_model='true_map' needs the true map")
         self.config = config
         self.name = config.name
         self._true_map = true_map
@@ -78,10 +98,14 @@ class PlannerPolicy:
 
     def reset(self) -> None:
         cfg = self.config
-        self.belief = ComplianceBelief.uniform(cfg.n_particles, categories=cfg.human.categories)
+        self.belief = ComplianceBelief.uniform(cfg.n_particles, categories=cfg.human.categories,
+                                               prior=cfg.compliance_prior)
         self._planner: POMCP[TeamState, int, int] | None = None
         self._last_action: int | None = None
         self._games: dict[tuple[int, RoundParams], Game] = {}
+        self._pool: list[Game] = []  # sampled worlds still consistent with what the robot knows
+        self._oracle: DistanceOracle | None = None
+        self._sampler: WorldSampler | None = None
 
     def snapshot(self) -> dict[str, Any]:
         """The compliance belief as distinct particles with their multiplicities (a handful of
@@ -112,24 +136,29 @@ class PlannerPolicy:
         cfg = self.config
         if cfg.update_belief and view.response is not HumanResponse.NO_INTERVENTION:
             self.belief = self.belief.update(view.state.prev_robot, view.response, rng)
-        model = TeamModel(self._game_for(view), cfg.human, sign=cfg.sign,
+        worlds = self._worlds(view, rng)
+        model = TeamModel(worlds[0], cfg.human, sign=cfg.sign,
                           robot_actions=cfg.robot_actions, rollout=cfg.rollout)
         human = int(view.human_action)
         # identical particles carry no more information than one of them
         counts = self.belief.distinct if len(self.belief.distinct) == 1 else self.belief.particles
-        particles = [TeamState(view.state, human, c) for c in counts]
+        n = max(len(counts), len(worlds))
+        particles = [TeamState(view.state, human, counts[i % len(counts)],
+                               worlds[i % len(worlds)]) for i in range(n)]
         planner = self._planner
         if planner is None or self._last_action is None or not cfg.reuse_tree:
             planner = POMCP(model, cfg.search, particles)
         else:
+            readings = view.believed_slippery & view.layout.around[view.pos]
+            obs = pack_observation(readings, view.state.prev_fell, human)
             child = planner.root.actions and planner.root.actions.get(self._last_action)
-            node = child.children.get(human) if child else None
+            node = child.children.get(obs) if child else None
             consistent = bool(node and node.particles and node.particles[0].world == view.state)
             planner.set_model(model)
-            planner.update(self._last_action, human, rng, particles=particles,
+            planner.update(self._last_action, obs, rng, particles=particles,
                            keep_subtree=consistent)
         self._planner = planner
-        if view.human_action.is_detect:  # the rules allow no intervention on a detection
+        if not view.can_intervene:  # the rules carry out any answer as no-assist: no search
             action = int(RobotAction.NO_ASSIST)
             info: dict[str, Any] = {"searched": False}
         else:
@@ -137,23 +166,40 @@ class PlannerPolicy:
             info = self._info(search)
         self._last_action = action
         info["belief"] = self.belief.summary()
-        info["robot_knowledge"] = cfg.robot_knowledge
+        info["world_model"] = cfg.world_model
+        info["worlds"] = len(worlds)
         return RobotDecision(RobotAction(action), info)
 
-    def _game_for(self, view: RobotView) -> Game:
-        """The world the simulator uses: the true map, or a map of the robot's beliefs."""
-        if self._true_map is not None and self.config.robot_knowledge == "true_map":
-            key = (-1, view.params)
-            grid = self._true_map
-        else:
-            key = (view.believed_slippery, view.params)
-            grid = belief_map(view.layout, view.believed_slippery)
-        game = self._games.get(key)
-        if game is None:
-            if len(self._games) > 64:
-                self._games.clear()
-            game = self._games[key] = Game(grid, view.params)
-        return game
+    def _worlds(self, view: RobotView, rng: random.Random) -> list[Game]:
+        """The worlds the simulator plays in (see the module docstring)."""
+        cfg = self.config
+        if cfg.world_model != "belief":
+            if cfg.world_model == "true_map":
+                assert self._true_map is not None
+                key, grid = -1, self._true_map
+            else:
+                key = view.believed_slippery
+                grid = belief_map(view.layout, view.believed_slippery)
+            game = self._games.get((key, view.params))
+            if game is None:
+                if len(self._games) > 64:
+                    self._games.clear()
+                game = self._games[(key, view.params)] = Game(grid, view.params)
+            return [game]
+        if self._sampler is None or self._sampler.layout != view.layout:
+            self._oracle = DistanceOracle(view.layout)
+            self._sampler = WorldSampler(view.layout, cfg.map_prior, self._oracle)
+            self._pool = []
+        sampler, oracle = self._sampler, self._oracle
+        known = RobotKnowledge(seen=view.state.robot_seen, revealed=view.state.revealed,
+                               believed_slippery=view.believed_slippery)
+        # earlier draws that still agree with what the robot knows remain posterior draws
+        pool = [g for g in self._pool
+                if g.params == view.params and sampler.consistent(g.grid, known)]
+        while len(pool) < cfg.n_worlds:
+            pool.append(Game(sampler.sample(known, rng), view.params, oracle=oracle))
+        self._pool = pool
+        return pool
 
     @staticmethod
     def _info(search: SearchInfo) -> dict[str, Any]:
@@ -174,7 +220,11 @@ class PlannerPolicy:
             "n_particles": cfg.n_particles,
             "sign": cfg.sign,
             "update_belief": cfg.update_belief,
-            "robot_knowledge": cfg.robot_knowledge,
+            "world_model": cfg.world_model,
+            "n_worlds": cfg.n_worlds,
+            "map_prior": asdict(cfg.map_prior),
+            "compliance_prior": list(cfg.compliance_prior) if cfg.compliance_prior else None,
+            "rollout": cfg.rollout,
             "robot_actions": [RobotAction(a).name.lower() for a in cfg.robot_actions],
         }
 
@@ -195,6 +245,15 @@ def adversarial_bayes_pomcp(search: PlannerConfig | None = None,
     base = PlannerPolicyConfig(name="adv_bayes_pomcp", search=search or PlannerConfig(),
                                sign=-1.0)
     return replace(base, **overrides)
+
+
+def oracle(true_map: GridMap, compliance: tuple[int, int], search: PlannerConfig | None = None,
+           **overrides: Any) -> PlannerPolicy:
+    """The upper bound: Bayes-POMCP that plans on the true map and starts from the user's
+    true compliance as counts (e.g. (75, 25) for a Beta(75, 25) user) for every type."""
+    base = PlannerPolicyConfig(name="oracle", search=search or PlannerConfig(),
+                               world_model="true_map", compliance_prior=compliance)
+    return PlannerPolicy(replace(base, **overrides), true_map=true_map)
 
 
 def pomcp(search: PlannerConfig | None = None, *, random_walk_human: bool = False,

@@ -43,9 +43,10 @@ def _pool_options(parser: argparse.ArgumentParser, seeds: Sequence[int]) -> None
                         help=f"experiment seeds (default: {' '.join(map(str, seeds))})")
     parser.add_argument("--workers", type=_positive, default=2,
                         help="worker processes (default: 2)")
-    parser.add_argument("--robot-knowledge", choices=ex.ROBOT_KNOWLEDGE, default="robot",
-                        help="what the planners' simulator knows of the map: the robot's own "
-                             "knowledge (honest, default) or the true map (the original code)")
+    parser.add_argument("--world-model", choices=ex.WORLD_MODELS, default="belief",
+                        help="the worlds the planners simulate: sampled from the robot's "
+                             "belief about the map (default), the robot's beliefs taken as "
+                             "the truth, or the true map (the original code's shortcut)")
     parser.add_argument("--rollout", choices=ROLLOUTS, default=ex.DEFAULT_ROLLOUT,
                         help="how the planners value new leaves: a closed-form estimate "
                              "(default), or rollouts with uniformly random robot answers (the "
@@ -130,7 +131,7 @@ def _run(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     _check_names(parser, "population", args.populations, list(ex.POPULATIONS))
     specs = ex.episode_specs(args.agents, args.maps, args.seeds, args.populations,
                              n_sims=args.sims, max_steps=args.max_steps,
-                             robot_knowledge=args.robot_knowledge, rollout=args.rollout)
+                             world_model=args.world_model, rollout=args.rollout)
     code = _finish(run_episodes(specs, args.out, workers=args.workers))
     rows = read_rows(args.out)
     if rows:
@@ -157,7 +158,7 @@ def _plot(args: argparse.Namespace) -> int:
 
 def _compute(args: argparse.Namespace) -> int:
     episodes = args.episodes or args.out.with_name(f"{args.out.stem}_episodes.csv")
-    specs = ex.compute_specs(args.seeds, args.sims, args.robot_knowledge, args.rollout)
+    specs = ex.compute_specs(args.seeds, args.sims, args.world_model, args.rollout)
     code = _finish(run_episodes(specs, episodes, workers=args.workers))
     # the table covers only this invocation's episodes, even if the file holds more
     wanted = {s.key() for s in specs}

@@ -40,10 +40,10 @@ from backend.policies.planner import (
 PlannerFactory = Callable[[PlannerConfig, str, str], PlannerPolicyConfig]
 
 PLANNERS: dict[str, PlannerFactory] = {
-    "bayes_pomcp": lambda s, k, r: bayes_pomcp(s, robot_knowledge=k, rollout=r),
-    "adv_bayes_pomcp": lambda s, k, r: adversarial_bayes_pomcp(s, robot_knowledge=k, rollout=r),
-    "pomcp": lambda s, k, r: pomcp(s, robot_knowledge=k, rollout=r),
-    "pomcp_random_walk": lambda s, k, r: pomcp(s, random_walk_human=True, robot_knowledge=k,
+    "bayes_pomcp": lambda s, k, r: bayes_pomcp(s, world_model=k, rollout=r),
+    "adv_bayes_pomcp": lambda s, k, r: adversarial_bayes_pomcp(s, world_model=k, rollout=r),
+    "pomcp": lambda s, k, r: pomcp(s, world_model=k, rollout=r),
+    "pomcp_random_walk": lambda s, k, r: pomcp(s, random_walk_human=True, world_model=k,
                                                rollout=r, name="pomcp_random_walk"),
 }
 HEURISTICS: dict[str, RobotAction] = {
@@ -56,7 +56,7 @@ AGENTS: tuple[str, ...] = (*PLANNERS, "no_assist", *HEURISTICS)
 DEFAULT_AGENTS = ("bayes_pomcp", "pomcp", "heuristic_interrupt", "heuristic_take_control")
 DEFAULT_MAPS = ("MAP4", "MAP5", "MAP7", "MAP10", "MAP12")
 DEFAULT_SEEDS = (0, 2, 4)
-ROBOT_KNOWLEDGE = ("robot", "true_map")
+WORLD_MODELS = ("belief", "robot_map", "true_map")
 DEFAULT_ROLLOUT = PlannerPolicyConfig().rollout
 
 
@@ -64,11 +64,11 @@ def is_planner(agent: str) -> bool:
     return agent in PLANNERS
 
 
-def build_policy(agent: str, grid: GridMap, n_sims: int, robot_knowledge: str,
+def build_policy(agent: str, grid: GridMap, n_sims: int, world_model: str,
                  rollout: str = DEFAULT_ROLLOUT) -> RobotPolicy:
     if agent in PLANNERS:
-        config = PLANNERS[agent](PlannerConfig(n_sims=n_sims), robot_knowledge, rollout)
-        return PlannerPolicy(config, true_map=grid if robot_knowledge == "true_map" else None)
+        config = PLANNERS[agent](PlannerConfig(n_sims=n_sims), world_model, rollout)
+        return PlannerPolicy(config, true_map=grid if world_model == "true_map" else None)
     if agent in HEURISTICS:
         return HeuristicPolicy(HEURISTICS[agent])
     if agent == "no_assist":
@@ -104,7 +104,7 @@ def human_factory(user: str) -> HumanFactory:
 
 # --- episodes ------------------------------------------------------------------------------
 KEY_COLUMNS = ("agent", "map", "seed", "population", "user", "n_sims", "max_steps",
-               "robot_knowledge", "rollout")
+               "world_model", "rollout")
 RESULT_COLUMNS = ("episode_seed", "psi", "epsilon", "theta_a", "theta_b", "dynamic_rule",
                   "score", "reached_goal", "truncated", "steps_used", "falls", "detections",
                   "interventions", "compliance_rate", "decisions", "mean_decision_ms",
@@ -123,7 +123,7 @@ class EpisodeSpec:
     user: str
     n_sims: int
     max_steps: int
-    robot_knowledge: str
+    world_model: str
     rollout: str = DEFAULT_ROLLOUT
 
     def key(self) -> Key:
@@ -132,7 +132,7 @@ class EpisodeSpec:
         planner = is_planner(self.agent)
         return (self.agent, self.map_name, str(self.seed), self.population, self.user,
                 str(self.n_sims) if planner else "", str(self.max_steps),
-                self.robot_knowledge if planner else "", self.rollout if planner else "")
+                self.world_model if planner else "", self.rollout if planner else "")
 
     @property
     def episode_seed(self) -> int:
@@ -152,7 +152,7 @@ def episode_specs(
     *,
     n_sims: int,
     max_steps: int,
-    robot_knowledge: str,
+    world_model: str,
     rollout: str = DEFAULT_ROLLOUT,
 ) -> list[EpisodeSpec]:
     """Every (agent, map, seed, user) episode, agents innermost so that a partial run already
@@ -164,7 +164,7 @@ def episode_specs(
                 for user in POPULATIONS[population]:
                     for agent in agents:
                         spec = EpisodeSpec(agent, map_name, seed, population, user, n_sims,
-                                           max_steps, robot_knowledge, rollout)
+                                           max_steps, world_model, rollout)
                         specs.setdefault(spec.key(), spec)
     return list(specs.values())
 
@@ -176,7 +176,7 @@ COMPUTE_SIMS = (100, 500)
 COMPUTE_POPULATION = "expertise"
 
 
-def compute_specs(seeds: Iterable[int], sims: Iterable[int], robot_knowledge: str,
+def compute_specs(seeds: Iterable[int], sims: Iterable[int], world_model: str,
                   rollout: str = DEFAULT_ROLLOUT) -> list[EpisodeSpec]:
     seeds, sims = list(seeds), list(sims)
     specs: list[EpisodeSpec] = []
@@ -184,7 +184,7 @@ def compute_specs(seeds: Iterable[int], sims: Iterable[int], robot_knowledge: st
         for n in sims:
             specs += episode_specs(COMPUTE_AGENTS, [map_name], seeds, [COMPUTE_POPULATION],
                                    n_sims=n, max_steps=max_steps,
-                                   robot_knowledge=robot_knowledge, rollout=rollout)
+                                   world_model=world_model, rollout=rollout)
     return list({s.key(): s for s in specs}.values())
 
 
@@ -199,7 +199,7 @@ def play_episode(spec: EpisodeSpec) -> dict[str, str]:
     grid = all_maps()[spec.map_name]
     factory = human_factory(spec.user)
     human = factory.build(grid)
-    robot = build_policy(spec.agent, grid, spec.n_sims, spec.robot_knowledge, spec.rollout)
+    robot = build_policy(spec.agent, grid, spec.n_sims, spec.world_model, spec.rollout)
     result = play_round(grid, human, robot, RoundParams(max_steps=spec.max_steps),
                         random.Random(spec.episode_seed))
     times_ms = [r.decision_seconds * 1000.0 for r in result.steps]

@@ -7,7 +7,7 @@
 * ``compute_table``: the Computational Analysis table, time per decision and mean reward per
   (map size, agent, n_sims).
 
-If one agent appears with several settings (n_sims, max_steps, robot_knowledge) in one file,
+If one agent appears with several settings (n_sims, max_steps, world_model) in one file,
 its rows are labelled with the settings that differ, so different runs are never averaged.
 """
 
@@ -28,7 +28,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 Row = dict[str, str]
-CONFIG_COLUMNS = ("n_sims", "max_steps", "robot_knowledge", "rollout")
+CONFIG_COLUMNS = ("n_sims", "max_steps", "world_model", "rollout")
 OVERALL = "overall"
 DISPLAY = {
     "bayes_pomcp": "Bayes-POMCP",

@@ -26,7 +26,13 @@ from backend.humans import StaticHuman
 from backend.map_library import load_maps
 from backend.planning.compliance import ComplianceBelief
 from backend.planning.pomcp import HistoryNode, PlannerConfig
-from backend.planning.team_model import HumanSimConfig, TeamModel, TeamState
+from backend.planning.team_model import (
+    HumanSimConfig,
+    TeamModel,
+    TeamState,
+    observation,
+    observed_human,
+)
 from backend.policies.planner import (
     PlannerPolicy,
     PlannerPolicyConfig,
@@ -156,8 +162,10 @@ def test_mixture_concentrates_after_repeated_compliance() -> None:
 def scripted_game() -> Iterator[tuple[Game, WorldState, HumanAction, HumanResponse | None]]:
     """A scripted round on a 4x4 map: yields (game, state, proposal, expected response) turn
     by turn. The robot actions resolving each turn are the script's, not the policy's, so the
-    evidence the policy sees is known in advance."""
-    game = Game(make_grid(TERRAIN))
+    evidence the policy sees is known in advance. The script intervenes right after an
+    interruption, so the paper's intervention rules are off here."""
+    game = Game(make_grid(TERRAIN), RoundParams(cede_after_interruption=False,
+                                                cede_after_detection=False))
     s = game.initial_state()
     assert game.robot_direction(s) == Direction.RIGHT  # the script relies on it
     turns = [
@@ -337,7 +345,8 @@ def test_team_model_step(sim: HumanSimConfig, params: RoundParams, grid: str) ->
             continue
         # the sampled human action is legal in the game, and it is the observation
         assert nxt.human in {int(a) for a in game.legal_human_actions(nxt.world)}
-        assert obs == nxt.human
+        assert observed_human(obs) == nxt.human
+        assert obs == observation(game, nxt.world, nxt.human)
         effective = nxt.world.prev_robot
         if effective == RobotAction.NO_ASSIST or not sim.learn_compliance:
             assert nxt.counts == state.counts

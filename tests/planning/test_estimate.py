@@ -1,4 +1,5 @@
-"""The closed-form leaf value (``rollout="estimate"``) of the team model."""
+"""The leaf value of the team model (``rollout="estimate"``, the default): the pending move
+answered by a steering robot, then the robot's walk to the goal in the state's world."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ import random
 
 import pytest
 
-from backend.domain import Game, HumanAction, RoundParams
+from backend.domain import Game, HumanAction, RobotAction, RoundParams
 from backend.planning.team_model import HumanSimConfig, TeamModel, TeamState
 from tests.gridmaker import make_grid
 
@@ -41,16 +42,47 @@ def test_pending_action_is_carried_out_first() -> None:
     assert m.rollout(at_goal, random.Random(0), 0, 30, GAMMA) == pytest.approx(29.0)
 
 
-def test_random_moves_slow_the_walk_and_the_horizon_cuts_the_bonus() -> None:
-    slow = model(epsilon=0.5)
-    state = TeamState(slow.game.initial_state(), -1, COUNTS)
-    assert slow.rollout(state, random.Random(0), 0, 30, GAMMA) == pytest.approx(walk(12))
-    # only 3 levels of search left: no goal bonus, three steps of cost
+def test_a_move_off_the_robots_path_is_answered_by_taking_control() -> None:
+    m = model()
+    start = m.game.initial_state()
+    # the robot's first step is RIGHT (Direction order breaks the tie with DOWN); LEFT is off
+    # the grid, so UP is illegal: take the 3-move detour cell instead, from (1, 1)
+    inner = start._replace(pos=5)
+    assert m.game.robot_direction(inner) != HumanAction.MOVE_UP
+    away = TeamState(inner, int(HumanAction.MOVE_UP), COUNTS)
+    # the steering robot takes control: one move closer (3 left), not the human's move away
+    assert m.rollout(away, random.Random(0), 0, 30, GAMMA) == pytest.approx(-1 + GAMMA * walk(3))
+    # right after an interruption the rules let the move through: it is walked from (0, 1)
+    stopped = inner._replace(prev_robot=int(RobotAction.INTERRUPT), prev_human=0)
+    through = TeamState(stopped, int(HumanAction.MOVE_UP), COUNTS)
+    assert m.rollout(through, random.Random(0), 0, 30, GAMMA) == pytest.approx(-1 + GAMMA * walk(5))
+
+
+def test_the_walk_falls_where_the_world_is_slippery_and_reroutes_on_what_it_reads() -> None:
+    # a 1-wide detour: the direct way along the top row passes (0, 2)
+    terrain = ["BFSFG", "FFFFF"]
+    unseen = Game(make_grid(terrain, robot_errors=[(0, 2)]))  # the robot reads it as safe
+    m = TeamModel(unseen, HumanSimConfig(epsilon=0.0), rollout="estimate")
+    state = TeamState(unseen.initial_state(), -1, COUNTS)
+    # walk right, fall into (0, 2) after 2 moves, restart; then 5 moves around below
+    n = 2 + 6
+    fallen = -(1 - GAMMA**n) / (1 - GAMMA) - 10.0 + GAMMA**n * 30.0
+    assert m.rollout(state, random.Random(0), 0, 30, GAMMA) == pytest.approx(fallen)
+    # read correctly from (0, 1), the cell is avoided: 6 moves, no fall
+    seen = Game(make_grid(terrain))
+    m2 = TeamModel(seen, HumanSimConfig(epsilon=0.0), rollout="estimate")
+    value = m2.rollout(TeamState(seen.initial_state(), -1, COUNTS), random.Random(0), 0, 30,
+                       GAMMA)
+    assert value == pytest.approx(walk(6))
+
+
+def test_the_walk_is_valued_to_the_end_of_the_round() -> None:
+    # the leaf ignores the search horizon: 28 levels deep it still sees the goal
     fast = model()
-    short = fast.rollout(TeamState(fast.game.initial_state(), -1, COUNTS), random.Random(0),
-                         28, 30, GAMMA)
-    assert short == pytest.approx(-(1 - GAMMA**3) / (1 - GAMMA))
-    # nor beyond the round's step budget
+    deep = fast.rollout(TeamState(fast.game.initial_state(), -1, COUNTS), random.Random(0),
+                        28, 30, GAMMA)
+    assert deep == pytest.approx(walk(6))
+    # but not beyond the round's step budget: 4 steps left, no goal bonus
     tight = model(max_steps=4)
     value = tight.rollout(TeamState(tight.game.initial_state(), -1, COUNTS), random.Random(0),
                           0, 30, GAMMA)

@@ -42,7 +42,7 @@ def test_run_writes_one_row_per_episode(results: Path) -> None:
     assert len(set(keys_of(results))) == len(rows)
     for r in rows:
         planner = ex.is_planner(r["agent"])
-        assert (r["n_sims"], r["robot_knowledge"]) == (("10", "robot") if planner else ("", ""))
+        assert (r["n_sims"], r["world_model"]) == (("10", "belief") if planner else ("", ""))
         assert int(r["decisions"]) >= 1 and float(r["mean_decision_ms"]) >= 0
         assert r["compliance_rate"] == "" or 0 <= float(r["compliance_rate"]) <= 1
 
@@ -81,7 +81,7 @@ def test_an_incomplete_last_line_is_dropped_and_rerun(results: Path, tmp_path: P
     (["--populations", "experts"], "valid populations: expertise, compliance, dynamic"),
     (["--sims", "0"], "must be at least 1"),
     (["--workers", "two"], "expected a whole number"),
-    (["--robot-knowledge", "oracle"], "invalid choice: 'oracle'"),
+    (["--world-model", "oracle"], "invalid choice: 'oracle'"),
     (["--seeds", "x"], "invalid int value"),
 ])
 def test_bad_arguments_exit_2_with_a_clear_message(
@@ -128,7 +128,7 @@ def test_summary_matches_a_hand_computation(results: Path, tmp_path: Path,
 
 def test_summary_separates_one_agent_run_with_different_settings() -> None:
     base = {c: "" for c in ex.COLUMNS} | {"agent": "pomcp", "population": "dynamic",
-                                          "max_steps": "20", "robot_knowledge": "robot"}
+                                          "max_steps": "20", "world_model": "belief"}
     rows = [base | {"n_sims": "10", "score": "1"}, base | {"n_sims": "50", "score": "3"}]
     summary = report.summarise(rows)
     assert summary.agents == ["pomcp (n_sims=10)", "pomcp (n_sims=50)"]

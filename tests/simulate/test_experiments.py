@@ -28,23 +28,23 @@ def test_populations_follow_the_paper() -> None:
 def test_every_agent_builds() -> None:
     grid = ex.all_maps()["SMALL1"]
     for agent in ex.AGENTS:
-        for knowledge in ex.ROBOT_KNOWLEDGE:
+        for knowledge in ex.WORLD_MODELS:
             assert ex.build_policy(agent, grid, 10, knowledge) is not None
     with pytest.raises(ValueError, match="valid agents"):
-        ex.build_policy("nope", grid, 10, "robot")
+        ex.build_policy("nope", grid, 10, "belief")
 
 
 def test_specs_cover_every_combination_once() -> None:
     specs = ex.episode_specs(["bayes_pomcp", "heuristic_interrupt", "bayes_pomcp"],
                              ["MAP4", "MAP5"], [0, 2, 2], list(ex.POPULATIONS),
-                             n_sims=10, max_steps=20, robot_knowledge="robot")
+                             n_sims=10, max_steps=20, world_model="belief")
     assert len(specs) == 2 * 2 * 2 * 11
     assert len({s.key() for s in specs}) == len(specs)
 
 
 def test_episode_seed_depends_on_the_episode_not_the_agent() -> None:
     specs = ex.episode_specs(ex.AGENTS, ["MAP4", "MAP7"], [0, 1], list(ex.POPULATIONS),
-                             n_sims=10, max_steps=20, robot_knowledge="robot")
+                             n_sims=10, max_steps=20, world_model="belief")
     by_episode: dict[tuple[object, ...], set[int]] = defaultdict(set)
     for s in specs:
         by_episode[s.seed, s.map_name, s.population, s.user].add(s.episode_seed)
@@ -58,17 +58,17 @@ def test_episode_seed_depends_on_the_episode_not_the_agent() -> None:
 
 def test_non_planner_keys_ignore_planner_settings() -> None:
     user = ex.POPULATIONS["expertise"][0]
-    a = ex.EpisodeSpec("heuristic_interrupt", "MAP4", 0, "expertise", user, 10, 20, "robot")
+    a = ex.EpisodeSpec("heuristic_interrupt", "MAP4", 0, "expertise", user, 10, 20, "belief")
     b = ex.EpisodeSpec("heuristic_interrupt", "MAP4", 0, "expertise", user, 500, 20, "true_map")
     assert a.key() == b.key()
-    c = ex.EpisodeSpec("pomcp", "MAP4", 0, "expertise", user, 10, 20, "robot")
-    d = ex.EpisodeSpec("pomcp", "MAP4", 0, "expertise", user, 500, 20, "robot")
+    c = ex.EpisodeSpec("pomcp", "MAP4", 0, "expertise", user, 10, 20, "belief")
+    d = ex.EpisodeSpec("pomcp", "MAP4", 0, "expertise", user, 500, 20, "belief")
     assert c.key() != d.key()
 
 
 def test_an_episode_replays_exactly_from_its_spec() -> None:
     user = ex.POPULATIONS["dynamic"][1]
-    spec = ex.EpisodeSpec("bayes_pomcp", "SMALL1", 3, "dynamic", user, 10, 20, "robot")
+    spec = ex.EpisodeSpec("bayes_pomcp", "SMALL1", 3, "dynamic", user, 10, 20, "belief")
     timing = {"mean_decision_ms", "median_decision_ms", "max_decision_ms"}
     first, second = ex.play_episode(spec), ex.play_episode(spec)
     assert tuple(first) == ex.COLUMNS

@@ -168,7 +168,7 @@ def test_unknown_field_suggests_the_right_one() -> None:
 def test_unknown_nested_field() -> None:
     text = variant(lambda d: d["conditions"][1]["planner"].update(n_simz=5))
     line = the_problem(text, "conditions.1.planner.n_simz")
-    assert "allowed here: explain, max_time_s, n_sims, robot_knowledge" in line
+    assert "allowed here: explain, max_time_s, n_sims, robot_knowledge, world_model" in line
 
 
 @pytest.mark.parametrize(("field", "value", "fragment"), [
@@ -358,3 +358,18 @@ def test_a_study_folder_without_instruments_uses_the_shipped_ones(tmp_path: Path
 def test_missing_study_file(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="no such study file"):
         load_study(tmp_path / "missing.yaml")
+
+
+def test_world_model_and_its_old_name() -> None:
+    from backend.study.decisions import world_model
+
+    text = variant(lambda d: d["conditions"][1]["planner"].update(world_model="walls"))
+    line = the_problem(text, "conditions.1.planner.world_model")
+    assert "belief" in line and "robot_map" in line
+    both = variant(lambda d: d["conditions"][1]["planner"].update(world_model="belief",
+                                                                  robot_knowledge="robot"))
+    assert "give world_model only" in the_problem(both, "conditions.1.planner")
+    # configs stored before the rename still build the robot they described
+    assert world_model({"robot_knowledge": "robot"}) == "robot_map"
+    assert world_model({"robot_knowledge": "true_map"}) == "true_map"
+    assert world_model({}) == "belief"

@@ -24,7 +24,7 @@ from backend.study.decisions import (
 )
 
 BAYES = {"id": "b", "label": "B", "policy": "bayes_pomcp", "style": None,
-         "planner": {"n_sims": 60, "max_time_s": None, "robot_knowledge": "robot",
+         "planner": {"n_sims": 60, "max_time_s": None, "world_model": "belief",
                      "explain": True}}
 HEURISTIC = {"id": "h", "label": "H", "policy": "heuristic", "style": "interrupt_explain"}
 

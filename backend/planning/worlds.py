@@ -1,0 +1,180 @@
+"""The robot's uncertainty about the map: a perception model and a sampler of complete worlds.
+
+The robot knows its perception is imperfect. A ``MapPrior`` says how common slippery cells are
+and how often each agent misreads a cell (a safe cell read as slippery is a false positive, a
+slippery cell read as safe a false negative; the human misreads fogged cells far more often).
+Given what the robot has seen and what has been revealed, the truth of every cell follows by
+Bayes' rule, independently per cell:
+
+* holes, and cells revealed by a walk, a fall or the sensor: known exactly;
+* cells the robot has read: P(slippery | reading) from the prior and its error rates; the
+  reading itself is kept (an agent's errors are fixed per cell, so a re-read cell reads the
+  same);
+* unseen cells: the prior, with the robot's future reading drawn from its error rates.
+
+The human's readings are never observed by the robot, so they are drawn from the human's
+error rates (fog or clear). Worlds whose goal cannot be reached are rejected (the map loader
+refuses such maps, so the truth never is one). The posterior ignores what the human's choices
+hint about the human's own readings; the search's particle filter accounts for that inside the
+tree, the root resamples from this exact per-cell posterior.
+"""
+
+from __future__ import annotations
+
+import random
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+from backend.domain.grid import GridMap, Layout, cells_of
+from backend.domain.paths import UNREACHABLE, DistanceOracle
+
+
+@dataclass(frozen=True)
+class PerceptionModel:
+    false_positive: float  # P(reads slippery | safe)
+    false_negative: float  # P(reads safe | slippery)
+
+    def __post_init__(self) -> None:
+        for name in ("false_positive", "false_negative"):
+            value = getattr(self, name)
+            if not 0.0 <= value < 1.0:
+                raise ValueError(f"{name} must lie in [0, 1), got {value!r}")
+        if self.false_positive + self.false_negative >= 1.0:
+            raise ValueError("false_positive + false_negative must be below 1 (a reading "
+                             "must say more than a coin)")
+
+
+# Counted on the paper's 13 study maps MAP1..MAP13 (MAP0, the demo map, has no robot errors):
+# 113 slippery of 682 ice cells; the robot misreads 36 of 569 safe and 29 of 113 slippery
+# cells; the human misreads 39 of 257 safe and 39 of 61 slippery fogged cells, 8 of 312 safe
+# and 5 of 52 slippery clear ones. ``derive_prior`` recomputes them from any maps.
+@dataclass(frozen=True)
+class MapPrior:
+    slippery_rate: float = 0.166
+    robot: PerceptionModel = field(default_factory=lambda: PerceptionModel(0.063, 0.257))
+    human_fog: PerceptionModel = field(default_factory=lambda: PerceptionModel(0.152, 0.639))
+    human_clear: PerceptionModel = field(default_factory=lambda: PerceptionModel(0.026, 0.096))
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.slippery_rate < 1.0:
+            raise ValueError(f"slippery_rate must lie in (0, 1), got {self.slippery_rate!r}")
+
+    def p_slippery(self, read_slippery: bool) -> float:
+        """P(slippery | the robot's reading)."""
+        p, r = self.slippery_rate, self.robot
+        if read_slippery:
+            hit, false = p * (1 - r.false_negative), (1 - p) * r.false_positive
+        else:
+            hit, false = p * r.false_negative, (1 - p) * (1 - r.false_positive)
+        return hit / (hit + false)
+
+
+def _rate(hits: int, total: int) -> float:
+    return hits / total if total else 0.0
+
+
+def derive_prior(maps: Iterable[GridMap]) -> MapPrior:
+    """The prior as counted on ``maps``: the share of slippery ice cells and each agent's
+    misreading rates (the human's split by fog)."""
+    n = {"safe": 0, "slip": 0, "r_fp": 0, "r_fn": 0}
+    human = {(fog, slip): [0, 0] for fog in (True, False) for slip in (True, False)}
+    for grid in maps:
+        lay = grid.layout
+        ends = (1 << lay.start) | (1 << lay.goal)
+        for cell in range(lay.size):
+            if (lay.holes | ends) >> cell & 1:
+                continue
+            slip = bool(grid.slippery >> cell & 1)
+            n["slip" if slip else "safe"] += 1
+            if grid.robot_errors >> cell & 1:
+                n["r_fn" if slip else "r_fp"] += 1
+            counts = human[(bool(lay.fog >> cell & 1), slip)]
+            counts[0] += grid.human_errors >> cell & 1
+            counts[1] += 1
+    if not n["slip"] or not n["safe"]:
+        raise ValueError("the maps need both safe and slippery ice cells")
+
+    def human_model(fog: bool) -> PerceptionModel:
+        fp, fn = human[(fog, False)], human[(fog, True)]
+        return PerceptionModel(_rate(*fp), _rate(*fn))
+
+    return MapPrior(
+        slippery_rate=n["slip"] / (n["slip"] + n["safe"]),
+        robot=PerceptionModel(_rate(n["r_fp"], n["safe"]), _rate(n["r_fn"], n["slip"])),
+        human_fog=human_model(True),
+        human_clear=human_model(False),
+    )
+
+
+@dataclass(frozen=True)
+class RobotKnowledge:
+    """What the robot knows about the map (all bitmasks): the cells it has read, the cells
+    whose truth is revealed, and what it believes slippery (its readings of unrevealed cells,
+    the truth of revealed ones)."""
+
+    seen: int
+    revealed: int
+    believed_slippery: int
+
+
+class WorldSampler:
+    """Draws complete maps (truth and both agents' errors) consistent with ``RobotKnowledge``."""
+
+    def __init__(self, layout: Layout, prior: MapPrior, oracle: DistanceOracle, *,
+                 max_tries: int = 200) -> None:
+        self.layout = layout
+        self.prior = prior
+        self.oracle = oracle
+        self.max_tries = max_tries
+        ends = (1 << layout.start) | (1 << layout.goal)
+        self._ice = tuple(cells_of(((1 << layout.size) - 1) & ~(layout.holes | ends)))
+        self._fog = layout.fog
+        self._p_read = (prior.p_slippery(False), prior.p_slippery(True))
+        self.rejected = 0  # samples refused because the goal was cut off
+
+    def sample(self, known: RobotKnowledge, rng: random.Random) -> GridMap:
+        lay = self.layout
+        grid = self._draw(known, rng)
+        for _ in range(self.max_tries - 1):
+            if self.oracle.distances(lay.holes | grid.slippery)[lay.start] < UNREACHABLE:
+                return grid
+            self.rejected += 1
+            grid = self._draw(known, rng)
+        return grid  # the evidence leaves almost no reachable world: plan on this one anyway
+
+    def consistent(self, grid: GridMap, known: RobotKnowledge) -> bool:
+        """Whether a world drawn earlier still agrees with ``known`` (then it remains a draw
+        from the posterior: rejection keeps exactly the consistent ones)."""
+        readings = grid.robot_perceived_slippery
+        unrevealed = known.seen & ~known.revealed
+        return ((grid.slippery ^ known.believed_slippery) & known.revealed) == 0 and (
+            (readings ^ known.believed_slippery) & unrevealed) == 0
+
+    def _draw(self, known: RobotKnowledge, rng: random.Random) -> GridMap:
+        prior = self.prior
+        p_unseen = prior.slippery_rate
+        r_fp, r_fn = prior.robot.false_positive, prior.robot.false_negative
+        fog_model, clear_model = prior.human_fog, prior.human_clear
+        p_read = self._p_read
+        seen, revealed, believed, fog = known.seen, known.revealed, known.believed_slippery, \
+            self._fog
+        slippery = robot_errors = human_errors = 0
+        for cell in self._ice:
+            bit = 1 << cell
+            if revealed & bit:
+                slip = bool(believed & bit)
+            elif seen & bit:
+                slip = rng.random() < p_read[1 if believed & bit else 0]
+                if slip != bool(believed & bit):
+                    robot_errors |= bit
+            else:
+                slip = rng.random() < p_unseen
+                if rng.random() < (r_fn if slip else r_fp):
+                    robot_errors |= bit
+            if slip:
+                slippery |= bit
+            human = fog_model if fog & bit else clear_model
+            if rng.random() < (human.false_negative if slip else human.false_positive):
+                human_errors |= bit
+        return GridMap(layout=self.layout, slippery=slippery, human_errors=human_errors,
+                       robot_errors=robot_errors)
