@@ -5,7 +5,8 @@ moves come from the project's simulated human models (``backend.humans``), fed o
 the participant's board shows.
 """
 
-from backend.bots.client import BotParticipant, BotResult, Failure, RoundRecord
+from backend.bots.client import BotParticipant, BotResult, Failure
+from backend.bots.records import RoundRecord, TurnRecord
 from backend.bots.runner import RunSettings, run_bots
 from backend.bots.summary import render, summarise
 
@@ -15,6 +16,7 @@ __all__ = [
     "Failure",
     "RoundRecord",
     "RunSettings",
+    "TurnRecord",
     "render",
     "run_bots",
     "summarise",

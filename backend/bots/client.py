@@ -20,6 +20,7 @@ import httpx
 
 from backend.bots.answers import UnknownItemType, random_answers, random_ranking
 from backend.bots.player import RoundPlayer, http_action
+from backend.bots.records import RoundRecord, TurnRecord
 from backend.humans.population import HumanFactory
 
 USER_AGENT = "study-bot/1 (python -m backend.bots)"
@@ -69,18 +70,6 @@ class RequestTiming:
 
 
 RequestHook = Callable[[RequestTiming], None]
-
-
-@dataclass(frozen=True)
-class RoundRecord:
-    kind: str  # demo | practice | main
-    condition_label: str
-    score: float
-    steps_used: int
-    falls: int
-    detections: int
-    reached_goal: bool
-    moves: int
 
 
 @dataclass
@@ -262,6 +251,7 @@ class BotParticipant:
         # round that never ends without limiting any real one
         limit = 10 * int(board["max_steps"]) + 100
         moves = resyncs = 0
+        turns: list[TurnRecord] = []
         while not board["done"]:
             self._check_stop()
             if moves >= limit:
@@ -281,6 +271,7 @@ class BotParticipant:
                 player.forget_last_turn()
                 continue
             player.observe(reply["turn"])
+            turns.append(TurnRecord.from_reply(reply["turn"]))
             board = reply["board"]
             seq += 1
             moves += 1
@@ -291,4 +282,4 @@ class BotParticipant:
             condition_label=str(page.get("condition_label") or ""),
             score=float(final["score"]), steps_used=int(final["steps_used"]),
             falls=int(final["falls"]), detections=int(final["detections"]),
-            reached_goal=bool(final["reached_goal"]), moves=moves))
+            reached_goal=bool(final["reached_goal"]), moves=moves, turns=tuple(turns)))

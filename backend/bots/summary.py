@@ -1,7 +1,8 @@
 """What a bot run found, as a JSON-ready dict and as text.
 
 Rewards count every finished main round, including those of bots that failed later: they are
-in the database too, so the summary and the data agree.
+in the database too, so the summary and the data agree. The per-condition figures (goal rate,
+interventions per turn, repeated interventions, ...) are computed in ``conditions.py``.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from collections.abc import Iterable, Sequence
 from typing import Any
 
 from backend.bots.client import BotResult
+from backend.bots.conditions import by_condition, machine_line, table_lines
 
 MESSAGES_PER_ERROR = 3
 
@@ -22,8 +24,12 @@ def summarise(results: Sequence[BotResult], *, study: str, url: str, seed: int,
     times = [r.seconds for r in completed]
     rounds = [rd for r in results for rd in r.rounds]
     populations: dict[str, list[BotResult]] = defaultdict(list)
+    ids: dict[str, str] = {}
     for result in results:
         populations[result.population].append(result)
+        # labels are the study's, so a bot that failed before the ranking page is named by
+        # the ids the others saw
+        ids.update(result.condition_ids)
     return {
         "study": study, "url": url, "seed": seed, "concurrency": concurrency,
         "participants": len(results), "completed": len(completed),
@@ -36,6 +42,7 @@ def summarise(results: Sequence[BotResult], *, study: str, url: str, seed: int,
                                       if results else None)},
         "rounds": {"finished": len(rounds), "main": sum(rd.kind == "main" for rd in rounds)},
         "reward_by_condition": _rewards(results),
+        "conditions": by_condition(rounds, ids),
         "populations": {spec: {"participants": len(group),
                                "completed": sum(r.completed for r in group),
                                "failed": sum(not r.completed for r in group),
@@ -108,6 +115,10 @@ def render(summary: dict[str, Any]) -> str:
         f"rounds finished: {s['rounds']['finished']} ({s['rounds']['main']} main)",
         "team reward by condition (main rounds):",
         *_reward_lines(s["reward_by_condition"], "  "),
+        "by condition and round kind (effective interventions; max repeat: the longest run",
+        "of interventions on the same move from the same cell):",
+        *table_lines(s["conditions"], "  "),
+        *(machine_line(row) for row in s["conditions"]),
     ]
     if len(s["populations"]) > 1:
         lines.append("by population:")

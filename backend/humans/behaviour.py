@@ -22,7 +22,12 @@ from backend.domain.actions import HumanAction, InterventionKind
 from backend.domain.grid import Direction, GridMap
 from backend.domain.views import HumanView
 from backend.humans.compliance import check_unit
-from backend.humans.planner import KnowledgePlanner, can_detect, legal_moves
+from backend.humans.planner import (
+    DEFAULT_RANDOM_MOVES,
+    KnowledgePlanner,
+    can_detect,
+    legal_moves,
+)
 
 
 class ResponsiveHuman(ABC):
@@ -36,12 +41,18 @@ class ResponsiveHuman(ABC):
         detect_share: float = 0.5,
         spontaneous_detect: float = 0.0,
         oracle_map: GridMap | None = None,
+        random_moves: str = DEFAULT_RANDOM_MOVES,
     ) -> None:
         self.psi = check_unit("psi", psi)
         self.detect_share = check_unit("detect_share", detect_share)
         self.spontaneous_detect = check_unit("spontaneous_detect", spontaneous_detect)
         self.oracle_map = oracle_map
-        self.planner = KnowledgePlanner(self.psi, oracle_map)
+        self.planner = KnowledgePlanner(self.psi, oracle_map, random_moves=random_moves)
+
+    @property
+    def random_moves(self) -> str:
+        """``"safe"`` or ``"any"``: what an epsilon move may enter (``backend.humans.planner``)."""
+        return self.planner.random_moves
 
     # --- the HumanModel interface ------------------------------------------------------
     def act(self, view: HumanView, rng: random.Random) -> HumanAction:
@@ -65,6 +76,7 @@ class ResponsiveHuman(ABC):
             "detect_share": self.detect_share,
             "spontaneous_detect": self.spontaneous_detect,
             "oracle_map": self.oracle_map.name if self.oracle_map is not None else None,
+            "random_moves": self.random_moves,
         }
 
     # --- hooks -------------------------------------------------------------------------

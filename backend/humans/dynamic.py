@@ -17,6 +17,7 @@ from backend.domain.grid import GridMap
 from backend.domain.views import HumanView
 from backend.humans.behaviour import ResponsiveHuman
 from backend.humans.compliance import BetaSpec, check_unit, clip_unit
+from backend.humans.planner import DEFAULT_RANDOM_MOVES
 from backend.humans.static import check_bonus
 
 
@@ -94,7 +95,8 @@ _PRESETS = {
 class DynamicHuman(ResponsiveHuman):
     """A user with fixed expertise ``psi`` whose compliance counts start at ``initial`` and
     move according to ``rules``. ``explanation_bonus`` is added to each explained turn's draw
-    (0.2 for dynamic users in the original implementation, 0.1 for static ones).
+    (0.2 for dynamic users in the original implementation, 0.1 for static ones);
+    ``oracle_map`` and ``random_moves`` are as for ``StaticHuman``.
 
     Deterministic given the rng: the count updates draw no randomness, and every ``act`` call
     counts as one observation of the turn described by its view, so call it once per turn.
@@ -110,9 +112,10 @@ class DynamicHuman(ResponsiveHuman):
         detect_share: float = 0.5,
         spontaneous_detect: float = 0.0,
         oracle_map: GridMap | None = None,
+        random_moves: str = DEFAULT_RANDOM_MOVES,
     ) -> None:
         super().__init__(psi, detect_share=detect_share, spontaneous_detect=spontaneous_detect,
-                         oracle_map=oracle_map)
+                         oracle_map=oracle_map, random_moves=random_moves)
         if not isinstance(initial, BetaSpec):
             raise ValueError(f"initial must be a BetaSpec, got {initial!r}")
         self.initial = initial

@@ -1,10 +1,21 @@
 """The simulated human's route finding: epsilon-greedy over shortest paths on its own knowledge.
 
 Expertise psi is the paper's ``1 - epsilon``: with probability epsilon the human makes a random
-legal move, otherwise it takes a shortest-path move on the map as it believes it to be (holes and
-the cells it believes slippery are avoided). The paper's A* and this breadth-first distance map
+move, otherwise it takes a shortest-path move on the map as it believes it to be (holes and the
+cells it believes slippery are avoided). The paper's A* and this breadth-first distance map
 give the same path lengths on a unit-cost grid; ties are broken at random so a population does
 not all walk the same corridor.
+
+What a random move may be is ``random_moves``:
+
+* ``"safe"`` (the default): uniform among the legal moves that enter neither a hole nor a cell
+  the human believes slippery, i.e. the cells the greedy branch avoids (with ``oracle_map`` set
+  that is the true map's slippery cells, so both branches plan on the same knowledge). Only when
+  every move is dangerous is it uniform among all of them. A person errs by taking a longer
+  way, not by stepping into a hole they can see; the original's simulated human made no random
+  moves at all (it chose between its own map's shortest path and the true one).
+* ``"any"``: uniform among all legal moves, holes included: this module's earlier behaviour,
+  kept so older runs can be reproduced (it draws exactly the same random numbers).
 """
 
 from __future__ import annotations
@@ -26,19 +37,33 @@ def can_detect(view: HumanView, direction: Direction) -> bool:
     return HumanAction.detect(direction) in view.legal_actions
 
 
+RANDOM_MOVES = ("safe", "any")
+DEFAULT_RANDOM_MOVES = "safe"
+
+
+def check_random_moves(value: object) -> str:
+    if value not in RANDOM_MOVES:
+        raise ValueError(f"random_moves must be 'safe' (avoid holes and cells believed "
+                         f"slippery) or 'any' (every legal move), got {value!r}")
+    return str(value)
+
+
 class KnowledgePlanner:
     """Chooses move directions for one simulated human.
 
-    ``oracle_map`` (opt-in) replaces the human's knowledge with the true slippery cells in the
-    greedy branch: the original implementation did this, no real participant can.
+    ``oracle_map`` (opt-in) replaces the human's knowledge with the true slippery cells (in the
+    greedy branch and in what a safe random move avoids): the original implementation did this
+    for its greedy moves, no real participant can. ``random_moves`` is described above.
     """
 
-    __slots__ = ("_layout", "_oracle", "epsilon", "oracle_map", "psi")
+    __slots__ = ("_layout", "_oracle", "epsilon", "oracle_map", "psi", "random_moves")
 
-    def __init__(self, psi: float, oracle_map: GridMap | None = None) -> None:
+    def __init__(self, psi: float, oracle_map: GridMap | None = None, *,
+                 random_moves: str = DEFAULT_RANDOM_MOVES) -> None:
         self.psi = psi
         self.epsilon = 1.0 - psi
         self.oracle_map = oracle_map
+        self.random_moves = check_random_moves(random_moves)
         self._layout: Layout | None = None
         self._oracle: DistanceOracle | None = None
 
@@ -98,12 +123,23 @@ class KnowledgePlanner:
     def move(
         self, view: HumanView, rng: random.Random, exclude: Direction | None = None
     ) -> Direction:
-        """The epsilon-greedy move: random legal move with probability 1 - psi, else greedy.
+        """The epsilon-greedy move: a random move with probability 1 - psi, else greedy.
         ``exclude`` removes one direction (the opposing move when complying)."""
         if rng.random() < self.epsilon:
             options = _allowed(view, exclude)
+            if self.random_moves == "safe":
+                # still one uniform pick from rng, only among fewer options
+                options = self.safe(view, options) or options
             return options[rng.randrange(len(options))]
         return self.greedy(view, rng, exclude)
+
+    def safe(self, view: HumanView, options: Sequence[Direction]) -> list[Direction]:
+        """The ``options`` that enter no cell the greedy branch avoids."""
+        if self.oracle_map is not None:
+            self.oracle(view.layout)  # raises if oracle_map is another map's truth
+        blocked = self.blocked(view)
+        row = view.layout.step_table[view.pos]
+        return [d for d in options if not blocked >> row[d] & 1]
 
 
 def _allowed(view: HumanView, exclude: Direction | None) -> list[Direction]:

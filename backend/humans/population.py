@@ -7,11 +7,14 @@ Grammar (whitespace is ignored, keys are case-insensitive)::
     params     := key "=" value ("," key "=" value)*
 
 Examples: ``static:psi=0.7,theta=beta(60,40)``, ``static:psi=1,theta=0.5,oracle=true``,
-``dynamic:psi=0.7,rule=explanations``, ``dynamic:rule=take_control+explanations,theta=beta(50,50)``.
+``static:psi=0.7,theta=beta(60,40),random_moves=any``, ``dynamic:psi=0.7,rule=explanations``,
+``dynamic:rule=take_control+explanations,theta=beta(50,50)``.
 
 Keys for both kinds: ``psi``, ``theta`` (``beta(a,b)``; static also takes a fixed probability),
 ``bonus`` (explanation bonus), ``detect`` (detect share), ``spontaneous`` (spontaneous detection
-probability), ``oracle`` (plan on the true map). Static needs psi and theta. Dynamic needs
+probability), ``oracle`` (plan on the true map), ``random_moves`` (``safe``, the default: random
+moves avoid holes and cells believed slippery; ``any``: every legal move, the earlier
+behaviour). Static needs psi and theta. Dynamic needs
 ``rule`` (preset names joined by ``+``), defaults to psi=0.7 (the paper's) and theta=beta(50,50),
 and accepts rule overrides: ``step``, ``min``, ``max``, ``reset`` and the four rule weights by
 their DynamicRules field names.
@@ -27,11 +30,12 @@ from backend.domain.grid import GridMap
 from backend.humans.base import HumanModel
 from backend.humans.compliance import BetaSpec, Compliance
 from backend.humans.dynamic import DynamicHuman, DynamicRules
+from backend.humans.planner import DEFAULT_RANDOM_MOVES, RANDOM_MOVES
 from backend.humans.static import StaticHuman
 
 _BETA = re.compile(r"beta\(([^,()]+),([^,()]+)\)")
 _WEIGHTS = ("take_control_penalty", "explanation_gain", "success_gain", "fall_penalty")
-_COMMON = {"psi", "theta", "bonus", "detect", "spontaneous", "oracle"}
+_COMMON = {"psi", "theta", "bonus", "detect", "spontaneous", "oracle", "random_moves"}
 _RULE_KEYS = {"rule", "step", "min", "max", "reset", *_WEIGHTS}
 _OVERRIDES = {"step": "step", "min": "min_count", "max": "max_count",
               "reset": "random_reset_prob", **{w: w for w in _WEIGHTS}}
@@ -50,6 +54,7 @@ class HumanFactory:
     detect_share: float = 0.5
     spontaneous_detect: float = 0.0
     oracle: bool = False
+    random_moves: str = DEFAULT_RANDOM_MOVES
 
     def build(self, grid: GridMap | None = None) -> HumanModel:
         """A new model. ``grid`` is the true map, used only by ``oracle=true`` specs."""
@@ -61,12 +66,13 @@ class HumanFactory:
             return StaticHuman(self.psi, self.compliance, explanation_bonus=bonus,
                                detect_share=self.detect_share,
                                spontaneous_detect=self.spontaneous_detect,
-                               oracle_map=oracle_map)
+                               oracle_map=oracle_map, random_moves=self.random_moves)
         assert self.rules is not None and isinstance(self.compliance, BetaSpec)
         bonus = 0.2 if self.explanation_bonus is None else self.explanation_bonus
         return DynamicHuman(self.psi, self.compliance, self.rules, explanation_bonus=bonus,
                             detect_share=self.detect_share,
-                            spontaneous_detect=self.spontaneous_detect, oracle_map=oracle_map)
+                            spontaneous_detect=self.spontaneous_detect, oracle_map=oracle_map,
+                            random_moves=self.random_moves)
 
     def __call__(self, grid: GridMap | None = None) -> HumanModel:
         return self.build(grid)
@@ -139,7 +145,8 @@ def _static(label: str, params: dict[str, str]) -> HumanFactory:
         label=label, kind="static", psi=_number(params, "psi"),
         compliance=_compliance(params["theta"], allow_fixed=True),
         explanation_bonus=opts.explanation_bonus, detect_share=opts.detect_share,
-        spontaneous_detect=opts.spontaneous_detect, oracle=opts.oracle)
+        spontaneous_detect=opts.spontaneous_detect, oracle=opts.oracle,
+        random_moves=opts.random_moves)
 
 
 def _dynamic(label: str, params: dict[str, str]) -> HumanFactory:
@@ -157,7 +164,8 @@ def _dynamic(label: str, params: dict[str, str]) -> HumanFactory:
     return HumanFactory(
         label=label, kind="dynamic", psi=psi, compliance=theta, rules=rules,
         explanation_bonus=opts.explanation_bonus, detect_share=opts.detect_share,
-        spontaneous_detect=opts.spontaneous_detect, oracle=opts.oracle)
+        spontaneous_detect=opts.spontaneous_detect, oracle=opts.oracle,
+        random_moves=opts.random_moves)
 
 
 class _Options(NamedTuple):
@@ -165,6 +173,7 @@ class _Options(NamedTuple):
     detect_share: float
     spontaneous_detect: float
     oracle: bool
+    random_moves: str
 
 
 def _options(params: dict[str, str]) -> _Options:
@@ -177,8 +186,11 @@ def _options(params: dict[str, str]) -> _Options:
         if flag not in ("true", "false", "1", "0", "yes", "no"):
             raise ValueError(f"oracle must be true or false, got {flag!r}")
         oracle = flag in ("true", "1", "yes")
+    moves = params.get("random_moves", DEFAULT_RANDOM_MOVES)
+    if moves not in RANDOM_MOVES:
+        raise ValueError(f"random_moves must be {' or '.join(RANDOM_MOVES)}, got {moves!r}")
     return _Options(bonus, _unit(params, "detect", 0.5), _unit(params, "spontaneous", 0.0),
-                    oracle)
+                    oracle, moves)
 
 
 def _unit(params: dict[str, str], key: str, default: float) -> float:

@@ -15,6 +15,7 @@ from backend.humans.compliance import (
     describe_compliance,
     draw,
 )
+from backend.humans.planner import DEFAULT_RANDOM_MOVES
 
 
 def check_bonus(value: float) -> float:
@@ -35,6 +36,8 @@ class StaticHuman(ResponsiveHuman):
     the human senses the unknown cell it is about to enter instead of stepping on it.
     ``oracle_map`` makes the greedy branch plan on the true map: the original implementation's
     behaviour, knowledge no real participant has; leave it None unless reproducing that code.
+    ``random_moves`` (``"safe"``, the default, or ``"any"``) says whether the random moves of
+    expertise < 1 avoid holes and believed-slippery cells (``backend.humans.planner``).
     """
 
     def __init__(
@@ -46,9 +49,10 @@ class StaticHuman(ResponsiveHuman):
         detect_share: float = 0.5,
         spontaneous_detect: float = 0.0,
         oracle_map: GridMap | None = None,
+        random_moves: str = DEFAULT_RANDOM_MOVES,
     ) -> None:
         super().__init__(psi, detect_share=detect_share, spontaneous_detect=spontaneous_detect,
-                         oracle_map=oracle_map)
+                         oracle_map=oracle_map, random_moves=random_moves)
         self.compliance = check_compliance(compliance)
         self.explanation_bonus = check_bonus(explanation_bonus)
 

@@ -12,6 +12,7 @@ import json
 import random
 import sqlite3
 import statistics
+from collections import defaultdict
 from dataclasses import fields
 from datetime import datetime
 from pathlib import Path
@@ -22,7 +23,9 @@ import yaml
 
 from backend.bots.__main__ import main
 from backend.bots.answers import random_answers, random_ranking
+from backend.bots.conditions import longest_repeat
 from backend.bots.player import RoundPlayer, layout_of
+from backend.bots.records import TurnRecord
 from backend.db.models import Round
 from backend.domain.rules import Game, RoundParams
 from backend.domain.turns import resolve_turn
@@ -119,6 +122,46 @@ def test_the_summary_matches_the_database(bot_run: tuple[int, dict[str, Any], Pa
     assert [groups[s]["participants"] for s in specs] == [2, 1]
     assert sum(g["moves"] for g in groups.values()) == steps
     assert summary["completion_s"]["max"] >= summary["completion_s"]["median"] > 0
+    _check_conditions(summary["conditions"], rounds, database)
+
+
+def _check_conditions(rows: list[dict[str, Any]], rounds: list[sqlite3.Row],
+                      database: Path) -> None:
+    """The per-condition figures the bots computed from their replies equal the database's."""
+    turns: dict[int, list[TurnRecord]] = defaultdict(list)
+    for step in _rows(database, 'SELECT * FROM steps ORDER BY round_id, "index"'):
+        turns[step["round_id"]].append(TurnRecord(
+            human_action=step["human_action"], robot_action=step["robot_action"],
+            pos_before=step["pos_before"], intervened=step["robot_action"] != "no_assist",
+            fell=bool(step["fell"]), reached_goal=False))
+    groups: dict[tuple[str, str], list[sqlite3.Row]] = defaultdict(list)
+    for r in rounds:
+        groups[(r["kind"], r["condition_id"])].append(r)
+    # demo.yaml's demo and practice ids are the slugs of their labels, which the bots use
+    assert {(row["kind"], row["condition"]) for row in rows} == set(groups)
+    assert [row["kind"] for row in rows] == sorted(
+        (row["kind"] for row in rows), key=("main", "practice", "demo").index)
+    for row in rows:
+        group = groups[(row["kind"], row["condition"])]
+        group_turns = [t for r in group for t in turns[r["id"]]]
+        assert row["rounds"] == len(group) and row["turns"] == len(group_turns)
+        assert row["goal_rate"] == pytest.approx(
+            sum(r["reached_goal"] for r in group) / len(group))
+        assert row["interventions_per_turn"] == pytest.approx(
+            sum(t.intervened for t in group_turns) / len(group_turns))
+        assert row["interventions"] == sum(r["interventions"] for r in group)
+        assert row["falls_per_round"] == pytest.approx(sum(r["falls"] for r in group)
+                                                       / len(group))
+        assert row["mean_team_reward"] == pytest.approx(statistics.fmean(
+            r["score"] for r in group))
+        assert row["max_repeat_interventions"] == max(longest_repeat(turns[r["id"]])
+                                                      for r in group)
+        assert row["fallbacks"] is None  # the participant API does not say, so neither do bots
+    by_name = {(row["kind"], row["condition"]): row for row in rows}
+    assert by_name[("practice", "practice_robot")]["interventions"] == 0  # no_assist
+    # interrupting robots can never repeat: no intervention takes effect right after one
+    for key in (("main", "interrupt_explain"), ("demo", "demo_robot")):
+        assert by_name[key]["max_repeat_interventions"] <= 1
 
 
 def test_arrivals_can_be_spread_out_as_real_participants_trickle_in(tmp_path: Path) -> None:

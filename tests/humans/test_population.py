@@ -79,6 +79,20 @@ def test_oracle_spec_needs_the_true_map() -> None:
         "oracle_map"] is None
 
 
+def test_random_moves_option() -> None:
+    default = parse_human("static:psi=0.7,theta=beta(60,40)")
+    assert default.random_moves == "safe" and default.build().describe()["random_moves"] == "safe"
+    literal = parse_human("static:psi=0.7,theta=beta(60,40),random_moves=any")
+    human = literal.build()
+    assert isinstance(human, StaticHuman) and human.random_moves == "any"
+    assert human.describe()["random_moves"] == "any"
+    assert str(literal) == "static:psi=0.7,theta=beta(60,40),random_moves=any"
+    dynamic = parse_human("dynamic:rule=outcome, Random_Moves = SAFE").build()
+    assert isinstance(dynamic, DynamicHuman) and dynamic.random_moves == "safe"
+    assert parse_human("dynamic:rule=outcome,random_moves=any").build().describe()[
+        "random_moves"] == "any"
+
+
 @pytest.mark.parametrize(
     ("text", "message"),
     [
@@ -103,6 +117,10 @@ def test_oracle_spec_needs_the_true_map() -> None:
         ("static:psi=0.5,theta=0.5,detect=2", r"detect must be in \[0, 1\]"),
         ("static:psi=0.5,theta=0.5,bonus=5", r"bonus must be in \[-1, 1\]"),
         ("static:psi=0.5,theta=0.5,oracle=maybe", "oracle must be true or false"),
+        ("static:psi=0.5,theta=0.5,random_moves=sometimes",
+         "random_moves must be safe or any, got 'sometimes'"),
+        ("dynamic:rule=outcome,random_moves=", "expected key=value"),
+        ("dynamic:rule=outcome,random_moves=true", "random_moves must be safe or any"),
         ("dynamic:psi=0.7", "needs rule"),
         ("dynamic:rule=grumpy", "unknown dynamic rule 'grumpy'"),
         ("dynamic:rule=outcome+", "empty rule name"),

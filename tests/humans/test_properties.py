@@ -24,13 +24,15 @@ def models(draw: st.DrawFn) -> tuple[HumanModel, GridMap]:
     grid = draw(st.sampled_from(GRIDS))
     psi, share, spont = draw(unit), draw(unit), draw(unit)
     oracle = grid if draw(st.booleans()) else None
+    moves = draw(st.sampled_from(("safe", "any")))
     if draw(st.booleans()):
         compliance = draw(st.one_of(betas, unit))
         return StaticHuman(psi, compliance, explanation_bonus=draw(st.floats(-1, 1)),
                            detect_share=share, spontaneous_detect=spont,
-                           oracle_map=oracle), grid
+                           oracle_map=oracle, random_moves=moves), grid
     return DynamicHuman(psi, draw(betas), draw(st.sampled_from(RULES)), detect_share=share,
-                        spontaneous_detect=spont, oracle_map=oracle), grid
+                        spontaneous_detect=spont, oracle_map=oracle,
+                        random_moves=moves), grid
 
 
 def run(model: HumanModel, g: Game, seed: int) -> list[tuple[int, int]]:

@@ -49,8 +49,9 @@ def test_oracle_option_plans_on_the_true_map() -> None:
     assert human.describe()["oracle_map"] == "lake"
 
 
-def test_oracle_map_must_match_the_layout() -> None:
-    human = StaticHuman(1.0, 0.5, oracle_map=pond())
+@pytest.mark.parametrize("psi", [1.0, 0.0])  # the greedy and the safe random branch
+def test_oracle_map_must_match_the_layout(psi: float) -> None:
+    human = StaticHuman(psi, 0.5, oracle_map=pond())
     with pytest.raises(ValueError, match="does not match"):
         human.act(view_after(Game(lake())), random.Random(0))
 
@@ -96,30 +97,39 @@ def test_no_path_on_own_knowledge_falls_back_to_avoiding_only_holes() -> None:
     assert {StaticHuman(1.0, 0.5).act(view, rng) for _ in range(50)} == {RIGHT, DOWN}
 
 
-def test_novice_moves_uniformly_at_random() -> None:
+# from cell 5 of the lake all four moves are legal and UP enters the known slippery cell 1
+@pytest.mark.parametrize(("random_moves", "moves", "chi2_limit"),
+                         [("any", (UP, RIGHT, DOWN, LEFT), 16.27),  # 3 dof, p = 0.001
+                          ("safe", (RIGHT, DOWN, LEFT), 13.82)])  # 2 dof, p = 0.001
+def test_novice_moves_uniformly_at_random(
+        random_moves: str, moves: tuple[HumanAction, ...], chi2_limit: float) -> None:
     g = Game(lake())
     view = view_after(g, (DOWN, NA), (RIGHT, NA))  # cell 5: all four moves legal
     assert len([a for a in view.legal_actions if not a.is_detect]) == 4
-    human = StaticHuman(0.0, 0.5)
+    assert view.believed_slippery >> 1 & 1
+    human = StaticHuman(0.0, 0.5, random_moves=random_moves)
     rng = random.Random(11)
     n = 4000
     counts = Counter(human.act(view, rng) for _ in range(n))
-    assert set(counts) == {UP, RIGHT, DOWN, LEFT}  # never a detection
-    expected = n / 4
-    chi2 = sum((counts[a] - expected) ** 2 / expected for a in (UP, RIGHT, DOWN, LEFT))
-    assert chi2 < 16.27  # 3 degrees of freedom, p = 0.001
+    assert set(counts) == set(moves)  # never a detection; the safe mover never goes UP
+    expected = n / len(moves)
+    chi2 = sum((counts[a] - expected) ** 2 / expected for a in moves)
+    assert chi2 < chi2_limit
 
 
-def test_intermediate_expertise_mixes_greedy_and_random() -> None:
+@pytest.mark.parametrize(("random_moves", "n_random_options"), [("any", 4), ("safe", 3)])
+def test_intermediate_expertise_mixes_greedy_and_random(
+        random_moves: str, n_random_options: int) -> None:
     g = Game(lake())
     view = view_after(g, (DOWN, NA), (RIGHT, NA))
-    human = StaticHuman(0.6, 0.5)
+    human = StaticHuman(0.6, 0.5, random_moves=random_moves)
     rng = random.Random(5)
     n = 4000
     counts = Counter(human.act(view, rng) for _ in range(n))
     # from cell 5 the shortest safe moves are RIGHT (to 6); UP enters the known slippery cell
     share_right = counts[RIGHT] / n
-    assert share_right == pytest.approx(0.6 + 0.4 / 4, abs=0.03)
+    assert share_right == pytest.approx(0.6 + 0.4 / n_random_options, abs=0.03)
+    assert (counts[UP] > 0) is (random_moves == "any")
 
 
 def test_spontaneous_detection_senses_the_next_unknown_cell() -> None:
@@ -148,7 +158,8 @@ def test_spontaneous_detection_respects_the_sensor_limit() -> None:
 @pytest.mark.parametrize(
     "kwargs",
     [{"psi": 1.5}, {"psi": -0.1}, {"compliance": 1.2}, {"compliance": "0.5"},
-     {"detect_share": 2.0}, {"spontaneous_detect": -1.0}, {"explanation_bonus": 3.0}],
+     {"detect_share": 2.0}, {"spontaneous_detect": -1.0}, {"explanation_bonus": 3.0},
+     {"random_moves": "sometimes"}, {"random_moves": None}],
 )
 def test_invalid_parameters_are_rejected(kwargs: dict[str, object]) -> None:
     args: dict[str, object] = {"psi": 0.5, "compliance": 0.5, **kwargs}
