@@ -46,6 +46,8 @@ rules:              # the paper's values for its user studies
   detection_steps: 2
   interruption_steps: 1
   sensor_limit: null   # Study 1 did not limit the sensor
+  cede_after_interruption: true   # the paper's rule: no intervention right after an interruption
+  cede_after_detection: true      # the paper's rule: no intervention right after a sensor check
 
 # Labels are neutral letters; participants never see the condition names.
 conditions:

@@ -31,6 +31,7 @@ from backend.study import admin as admin_service
 from backend.study.admin import SignedIn
 from backend.study.config import StudyConfig
 from backend.study.errors import LoginFailed, NotFound, TooManyLoginAttempts
+from backend.study.stored import config_from_snapshot
 
 router = APIRouter(include_in_schema=False)
 templates = Jinja2Templates(directory=FRONTEND / "templates")
@@ -220,7 +221,7 @@ def participant_page(public_id: str, request: Request, session: DbSession,
         raise NotFound("there is no participant with this id")
     ctx = request.app.state.study.studies.get(participant.study_slug)
     config = (ctx.config if ctx is not None and ctx.study_id == participant.study_id
-              else StudyConfig.model_validate(participant.study.config))  # an older version
+              else config_from_snapshot(participant.study.config))  # an older version
     view = admin_service.participant_view(session, config, participant)
     return _render(request, "participant.html", {"admin": admin, "study": config,
                                                  "view": view})

@@ -16,9 +16,9 @@ from starlette.concurrency import run_in_threadpool
 
 from backend.db import repo
 from backend.db.models import Participant
-from backend.study.config import StudyConfig
 from backend.study.errors import Forbidden, NotFound
 from backend.study.flow import StudyContext, hash_token
+from backend.study.stored import config_from_snapshot
 
 
 def app_state(request: Request):  # type: ignore[no-untyped-def]
@@ -99,7 +99,7 @@ def study_of(request: Request, participant: Participant) -> StudyContext:
         return ctx
     old: StudyContext | None = state.versions.get(participant.study_id)
     if old is None:
-        config = StudyConfig.model_validate(participant.study.config)
+        config = config_from_snapshot(participant.study.config)
         old = StudyContext(config=config, study_id=participant.study_id,
                            instruments=ctx.instruments)
         state.versions[participant.study_id] = old

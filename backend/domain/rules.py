@@ -203,7 +203,9 @@ class Game:
         and the robot never walks into a cell it has seen the team fall into."""
         return Direction(self._robot_dir(s))
 
-    def _robot_dir(self, s: WorldState) -> int:
+    def robot_distances(self, s: WorldState) -> tuple[int, ...]:
+        """The robot's goal distances on its own map (or, where it believes the goal cut off,
+        avoiding only holes and cells known to be slippery): what its moves follow."""
         holes = self.layout.holes
         known = s.revealed & self._slippery
         blocked = holes | (s.robot_seen & ~s.revealed & self._r_perc) | known
@@ -213,6 +215,12 @@ class Game:
         dist = self._robot_dist
         if dist[s.pos] >= UNREACHABLE:
             dist = self.oracle.distances(holes | known)
+            if dist[s.pos] >= UNREACHABLE:  # only in a world the rules were not given as
+                dist = self.oracle.distances(holes)  # true (a planner's belief map)
+        return dist
+
+    def _robot_dir(self, s: WorldState) -> int:
+        dist = self.robot_distances(s)
         row = self._step_table[s.pos]
         best, direction = UNREACHABLE, -1
         for d in range(4):

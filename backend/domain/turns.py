@@ -55,6 +55,8 @@ def resolve_turn(game: Game, s: WorldState, human: int, robot: int) -> TurnOutco
     # the stepped state records the robot's answer after the rules' normalisations
     effective = RobotAction(after.prev_robot)
     direction = Direction(after.prev_robot_dir) if after.prev_robot_dir >= 0 else None
+    # reason and message follow the effective answer: an intervention the rules overrode
+    # (a detection, or right after an interruption or a detection) reads as a plain move
     reason: Reason | None = None
     if effective.intervenes:
         reason = intervention_reason(game.layout, game.oracle, game.robot_believed(s),

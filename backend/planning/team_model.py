@@ -22,8 +22,9 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from backend.domain.actions import RobotAction
-from backend.domain.paths import UNREACHABLE
 from backend.domain.rules import Game, WorldState
+from backend.planning.walks import RobotWalker
+from backend.planning.worlds import MapPrior
 
 ALL_ROBOT_ACTIONS: tuple[int, ...] = tuple(int(a) for a in RobotAction)
 _NO_ASSIST_ONLY: tuple[int, ...] = (int(RobotAction.NO_ASSIST),)
@@ -46,6 +47,18 @@ def observation(game: Game, world: WorldState, human: int) -> int:
     team fell, and the robot's readings of the cells around the team."""
     readings = game.robot_believed(world) & game.layout.around[world.pos]
     return pack_observation(readings, world.prev_fell, human)
+
+
+def off_robot_path(game: Game, world: WorldState, human: int) -> bool:
+    """Whether a steering robot takes control of the proposed move: a move (not a sensor
+    check) that does not bring the team closer to the goal on the robot's map (a hole or a
+    cell it believes slippery never does), when the rules let it intervene. Equally short
+    alternatives go through: the robot does not overrule a move as good as its own."""
+    if not 0 <= human < 4 or not game.can_intervene(world):
+        return False
+    dist = game.robot_distances(world)
+    target = game.layout.step_table[world.pos][human]
+    return dist[target] >= dist[world.pos]
 
 
 def pack_observation(readings: int, fell: bool, human: int) -> int:
@@ -86,7 +99,9 @@ class TeamModel:
 
     def __init__(self, game: Game, sim: HumanSimConfig | None = None, *, sign: float = 1.0,
                  robot_actions: tuple[int, ...] = ALL_ROBOT_ACTIONS,
-                 rollout: str = "uniform") -> None:
+                 rollout: str = "uniform", map_prior: MapPrior | None = None) -> None:
+        """``map_prior`` (set when states carry worlds sampled from the robot's belief) makes
+        leaf walks take the expectation over that belief instead of one sampled world."""
         if rollout not in ROLLOUTS:
             raise ValueError(f"rollout must be one of {', '.join(ROLLOUTS)}")
         self.rollout_kind = rollout
@@ -101,7 +116,11 @@ class TeamModel:
         self._greedy_key = -1
         self._greedy: tuple[tuple[int, ...], ...] = ()
         self._moves = tuple(tuple(d for d in range(4) if row[d] >= 0) for row in self._table)
-        self._walks: dict[tuple[int, int, int, int], tuple[float, int]] = {}
+        self._walker = RobotWalker(game.oracle, map_prior)
+        # the steering answer: take control, with an explanation when the robot may give one
+        steer = [a for a in (int(RobotAction.TAKE_CONTROL_EXPLAIN), int(RobotAction.TAKE_CONTROL))
+                 if a in robot_actions]
+        self._steer = steer[0] if steer else int(RobotAction.NO_ASSIST)
 
     # --- protocol ------------------------------------------------------------------------
     def actions(self, state: TeamState) -> tuple[int, ...]:
@@ -110,7 +129,15 @@ class TeamModel:
         return self.robot_actions
 
     def default_action(self, state: TeamState) -> int:
-        """Letting the human's move through: what the robot does unless intervening pays."""
+        """What the robot does unless the search finds better: the steering robot of the
+        leaf values (take control, explaining when it may, when the proposed move leaves the
+        robot's shortest path; otherwise let it through). The adversarial model's default is
+        letting every move through."""
+        game = state.game or self.game
+        human = state.human
+        if (self.sign > 0 and self._steer != int(RobotAction.NO_ASSIST)
+                and off_robot_path(game, state.world, human)):
+            return self._steer
         return int(RobotAction.NO_ASSIST)
 
     def step(self, state: TeamState, action: int,
@@ -168,9 +195,7 @@ class TeamModel:
         world, human = state.world, state.human
         if human < 0 or depth > max_depth:
             return self._walk_value(game, world, gamma)
-        robot = 0
-        if human < 4 and game.can_intervene(world) and game.robot_direction(world) != human:
-            robot = int(RobotAction.TAKE_CONTROL)
+        robot = int(RobotAction.TAKE_CONTROL) if off_robot_path(game, world, human) else 0
         world, reward = game.step(world, human, robot)
         value = self.sign * reward
         if world.done:
@@ -182,69 +207,12 @@ class TeamModel:
         left = params.max_steps - world.steps
         if left <= 0:
             return 0.0
-        moves, falls = self._robot_walk(game, world)
+        moves, falls = self._walker.walk(game, world)
         n = left if moves > left else math.ceil(moves)
         value = -(n if gamma == 1 else (1 - gamma**n) / (1 - gamma)) - params.alpha * falls
         if moves <= left:
             value += gamma ** n * params.kappa
         return self.sign * value
-
-    def _robot_walk(self, game: Game, world: WorldState) -> tuple[float, int]:
-        """(moves, falls) of the robot steering along its shortest path from ``world``'s cell
-        in ``game``'s world: it reads the cells around it as it goes (through its errors in
-        that world) and reroutes when its beliefs change; a fall restarts the walk at the
-        start and reveals the cell. Moves is infinite when no way is left."""
-        key = (id(game), world.robot_seen, world.revealed, world.pos)
-        found = self._walks.get(key)
-        if found is not None:
-            return found
-        lay = game.layout
-        holes, table, around, goal, start = self._holes, self._table, lay.around, lay.goal, \
-            lay.start
-        grid = game.grid
-        slippery = grid.slippery
-        readings = grid.robot_perceived_slippery
-        distances = self._oracle.distances
-        known = game.robot_believed(world)
-        fallen = world.revealed & slippery  # what the robot's move never enters
-        seen = world.robot_seen
-        cell, moves, falls = world.pos, 0, 0
-        dist = distances(holes | known)
-        result: tuple[float, int] = (math.inf, 0)
-        while moves < 4 * lay.size and falls < 8:
-            new = around[cell] & ~seen
-            if new:
-                seen |= new
-                if readings & new:
-                    known |= readings & new
-                    dist = distances(holes | known)
-            if dist[cell] >= UNREACHABLE:
-                dist = distances(holes | fallen)  # the robot's own move falls back to this
-                if dist[cell] >= UNREACHABLE:
-                    break
-            here = dist[cell]
-            for nxt in table[cell]:
-                if nxt >= 0 and dist[nxt] < here:
-                    break
-            moves += 1
-            if slippery >> nxt & 1:
-                falls += 1
-                known |= 1 << nxt
-                fallen |= 1 << nxt
-                dist = distances(holes | known)
-                cell = start
-            elif nxt == goal:
-                result = (float(moves), falls)
-                break
-            else:
-                cell = nxt
-                if known >> nxt & 1:  # walking on a cell shows it safe
-                    known &= ~(1 << nxt)
-                    dist = distances(holes | known)
-        if len(self._walks) > 50_000:
-            self._walks.clear()
-        self._walks[key] = result
-        return result
 
     # --- the imagined human --------------------------------------------------------------
     def sample_human(self, world: WorldState, counts: tuple[int, ...], rng: random.Random,
@@ -292,6 +260,40 @@ class TeamModel:
             i = base + category
             counts = (*counts[:i], counts[i] + 1, *counts[i + 1:])
         return action, counts
+
+    def proposal_likelihood(self, world: WorldState, human: int,
+                            game: Game | None = None) -> float:
+        """How likely the imagined human in ``game``'s world is to propose ``human`` now, up
+        to factors that are the same in every world (a refusal or a sensor check says nothing
+        about the map): the robot reads what the human knows from what it chooses."""
+        if human >= 4:
+            return 1.0
+        exclude = -1
+        if world.prev_robot and world.prev_human >= 0:
+            opposing = world.prev_human if _INTERRUPT_KIND[world.prev_robot] else (
+                (world.prev_robot_dir + 2) % 4)
+            if human == opposing:
+                return 1.0
+            exclude = opposing
+        options = self._moves[world.pos]
+        if exclude >= 0 and exclude in options and len(options) > 1:
+            options = tuple(d for d in options if d != exclude)
+        if human not in options:
+            return 0.0
+        sim = self.sim
+        if sim.random_walk:
+            return 1.0 / len(options)
+        blocked = self._holes | (game or self.game).human_believed(world)
+        row = self._table[world.pos]
+        safe = options
+        if sim.safe_random_moves:
+            safe = tuple(d for d in options if not blocked >> row[d] & 1) or options
+        wander = (1.0 / len(safe)) if human in safe else 0.0
+        best = self._oracle.best_table(blocked)[world.pos]
+        if exclude >= 0:
+            best = tuple(d for d in best if d != exclude)
+        greedy = ((1.0 / len(best)) if human in best else 0.0) if best else wander
+        return sim.epsilon * wander + (1.0 - sim.epsilon) * greedy
 
     def _move(self, world: WorldState, exclude: int, rng: random.Random,
               game: Game | None = None) -> int:

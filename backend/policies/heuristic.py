@@ -4,7 +4,10 @@ It intervenes when, on the robot's own map, the proposed move enters a hole or a
 believes slippery, or makes the robot's shortest path to the goal more than ``k`` moves longer
 than the best move would (at most ``max_path_interventions`` times per round, as the original
 capped these at 3). It cedes control to a persistent human: it never intervenes on two turns in
-a row, never right after a detection, and never on a detection.
+a row, never right after a detection, and never on a detection. The round's rules now enforce
+the interruption and detection part for every policy (``RoundParams.cede_after_interruption``
+and ``cede_after_detection``, on by default); the heuristic also keeps out of the turn after
+its own take-control, which the rules allow, and with the rules off it behaves as before.
 """
 
 from __future__ import annotations

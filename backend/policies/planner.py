@@ -32,7 +32,7 @@ from typing import Any, Literal
 from backend.domain.actions import HumanResponse, RobotAction
 from backend.domain.grid import GridMap, Layout
 from backend.domain.paths import DistanceOracle
-from backend.domain.rules import Game, RoundParams
+from backend.domain.rules import Game, RoundParams, WorldState
 from backend.domain.views import RobotView
 from backend.planning.compliance import ComplianceBelief
 from backend.planning.pomcp import POMCP, PlannerConfig, SearchInfo
@@ -65,6 +65,14 @@ class PlannerPolicyConfig:
     # the compliance counts every particle starts from (default Beta(1,1) per type)
     compliance_prior: tuple[int, ...] | None = None
     robot_actions: tuple[int, ...] = ALL_ROBOT_ACTIONS
+    # the search keeps the model's default answer (the steering robot's: take control when the
+    # move leaves the robot's path; the adversary's: let it through) unless another answer's
+    # value is higher by more than this many points (at 100 simulations root values carry a
+    # few points of noise; see docs/simulation-results.md for how it was chosen)
+    default_margin: float = 3.0
+    # the sampled worlds are weighed by how likely the human's latest proposals are in each
+    # (0: not at all; more than the current one overweighs the imagined human's model)
+    proposals_read: int = 1
     reuse_tree: bool = True
     # How new leaves are valued: "estimate" (the default: the pending move, then the sampled
     # world's safe shortest path to the goal, valued to the end of the round), "uniform" (the
@@ -75,6 +83,10 @@ class PlannerPolicyConfig:
     def __post_init__(self) -> None:
         if self.world_model not in WORLD_MODELS:
             raise ValueError(f"world_model must be one of {', '.join(WORLD_MODELS)}")
+        if not self.default_margin >= 0:
+            raise ValueError("default_margin must not be negative")
+        if self.proposals_read < 0:
+            raise ValueError("proposals_read must not be negative")
         if self.n_worlds < 1:
             raise ValueError("n_worlds must be at least 1")
         if not self.robot_actions or any(a not in ALL_ROBOT_ACTIONS for a in self.robot_actions):
@@ -106,6 +118,9 @@ class PlannerPolicy:
         self._pool: list[Game] = []  # sampled worlds still consistent with what the robot knows
         self._oracle: DistanceOracle | None = None
         self._sampler: WorldSampler | None = None
+        # the human's latest proposals with the states they were made in: what the worlds
+        # are weighed by (kept in the snapshot, so a restored policy weighs the same)
+        self._proposals: list[tuple[WorldState, int]] = []
 
     def snapshot(self) -> dict[str, Any]:
         """The compliance belief as distinct particles with their multiplicities (a handful of
@@ -113,7 +128,8 @@ class PlannerPolicy:
         not kept: a restored policy searches from a fresh tree."""
         counts = Counter(self.belief.particles)
         return {"categories": self.belief.categories,
-                "particles": [[*p, n] for p, n in counts.items()]}
+                "particles": [[*p, n] for p, n in counts.items()],
+                "proposals": [[*world, human] for world, human in self._proposals]}
 
     def restore(self, state: Mapping[str, Any]) -> None:
         self.reset()
@@ -131,6 +147,7 @@ class PlannerPolicy:
                 raise ValueError(f"each particle is {width} positive integers (counts, copies)")
             particles += [tuple(row[:-1])] * row[-1]
         self.belief = ComplianceBelief.from_particles(particles, categories=k)
+        self._proposals = [_proposal_of(row) for row in state.get("proposals", [])]
 
     def decide(self, view: RobotView, rng: random.Random) -> RobotDecision:
         cfg = self.config
@@ -138,16 +155,21 @@ class PlannerPolicy:
             self.belief = self.belief.update(view.state.prev_robot, view.response, rng)
         worlds = self._worlds(view, rng)
         model = TeamModel(worlds[0], cfg.human, sign=cfg.sign,
-                          robot_actions=cfg.robot_actions, rollout=cfg.rollout)
+                          robot_actions=cfg.robot_actions, rollout=cfg.rollout,
+                          map_prior=cfg.map_prior if cfg.world_model == "belief" else None)
         human = int(view.human_action)
         # identical particles carry no more information than one of them
         counts = self.belief.distinct if len(self.belief.distinct) == 1 else self.belief.particles
+        self._proposals = [*self._proposals, (view.state, human)][-cfg.proposals_read:]
+        if len(worlds) > 1 and cfg.proposals_read:
+            worlds = self._weigh_by_proposals(model, worlds, rng)
         n = max(len(counts), len(worlds))
         particles = [TeamState(view.state, human, counts[i % len(counts)],
                                worlds[i % len(worlds)]) for i in range(n)]
         planner = self._planner
         if planner is None or self._last_action is None or not cfg.reuse_tree:
-            planner = POMCP(model, cfg.search, particles)
+            margin = max(cfg.search.default_margin, cfg.default_margin)
+            planner = POMCP(model, replace(cfg.search, default_margin=margin), particles)
         else:
             readings = view.believed_slippery & view.layout.around[view.pos]
             obs = pack_observation(readings, view.state.prev_fell, human)
@@ -169,6 +191,21 @@ class PlannerPolicy:
         info["world_model"] = cfg.world_model
         info["worlds"] = len(worlds)
         return RobotDecision(RobotAction(action), info)
+
+    def _weigh_by_proposals(self, model: TeamModel, worlds: list[Game],
+                            rng: random.Random) -> list[Game]:
+        """Root worlds drawn in proportion to how likely the human's latest proposals are in
+        each (a human who steers around a cell may see it as slippery). A floor on each
+        factor keeps every world possible: real people are not exactly the imagined human."""
+        weights = []
+        for game in worlds:
+            weight = 1.0
+            for state, human in self._proposals:
+                weight *= 0.05 + model.proposal_likelihood(state, human, game)
+            weights.append(weight)
+        if max(weights) - min(weights) <= 1e-12 * max(weights):
+            return worlds
+        return rng.choices(worlds, weights=weights, k=len(worlds))
 
     def _worlds(self, view: RobotView, rng: random.Random) -> list[Game]:
         """The worlds the simulator plays in (see the module docstring)."""
@@ -227,6 +264,15 @@ class PlannerPolicy:
             "rollout": cfg.rollout,
             "robot_actions": [RobotAction(a).name.lower() for a in cfg.robot_actions],
         }
+
+
+def _proposal_of(row: Any) -> tuple[WorldState, int]:
+    if not isinstance(row, list) or len(row) != len(WorldState._fields) + 1:
+        raise ValueError("each proposal is a world state's fields and the human action")
+    *fields, human = row
+    if not all(isinstance(v, int) for v in row):
+        raise ValueError("a proposal's fields are integers and booleans")
+    return WorldState(*fields), int(human)
 
 
 def belief_map(layout: Layout, believed_slippery: int) -> GridMap:

@@ -136,7 +136,9 @@ FILES: dict[str, tuple[Column, ...]] = {
         _s("human_action", "the participant's proposal", _lower(a.name for a in HumanAction)),
         _s("human_response", "the proposal judged against the previous turn's intervention",
            _lower(r.name for r in HumanResponse)),
-        _s("robot_action", "what the robot did", _lower(a.name for a in RobotAction)),
+        _s("robot_action", "what the robot did, after the round's rules (an intervention "
+                           "they do not allow, as right after an interruption or a detection, "
+                           "is no_assist)", _lower(a.name for a in RobotAction)),
         _s("robot_direction", "direction of the robot's move when it took control",
            _lower(d.name for d in Direction)),
         _s("robot_message", "what the robot said", free=True),

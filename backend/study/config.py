@@ -137,6 +137,9 @@ class ConsentConfig(_Frozen):
     text: Annotated[str, Field(min_length=1)]
 
 
+_CEDE = "true = the paper's rule: the robot cannot step in on the move right after {}"
+
+
 class RulesConfig(_Frozen):
     """The round parameters (``backend.domain.rules.RoundParams``); defaults are the paper's."""
 
@@ -147,6 +150,11 @@ class RulesConfig(_Frozen):
     detection_steps: int = Field(default=2, ge=0)
     interruption_steps: int = Field(default=1, ge=0)
     sensor_limit: int | None = Field(default=None, ge=0, description="null = unlimited")
+    # the paper's intervention rules; strict, as YAML reads unquoted yes/no as booleans already
+    cede_after_interruption: bool = Field(default=True, strict=True,
+                                          description=_CEDE.format("it stopped one"))
+    cede_after_detection: bool = Field(default=True, strict=True,
+                                       description=_CEDE.format("a sensor check"))
 
     def to_round_params(self) -> RoundParams:
         return RoundParams(**self.model_dump())
@@ -155,8 +163,17 @@ class RulesConfig(_Frozen):
 class PlannerSettings(_Frozen):
     n_sims: int = Field(default=100, ge=1, le=10_000_000)
     max_time_s: Seconds | None = 0.5  # wall-clock bound per decision; null = n_sims only
-    robot_knowledge: Literal["robot", "true_map"] = "robot"
+    # worlds sampled from the robot's belief (default), its beliefs as the truth, the true map
+    world_model: Literal["belief", "robot_map", "true_map"] = "belief"
+    # the old name, read in stored configs (robot = robot_map); decisions.world_model maps it
+    robot_knowledge: Literal["robot", "true_map"] | None = None
     explain: bool = True  # may the planner choose the explaining interventions
+
+    @model_validator(mode="after")
+    def _one_world_setting(self) -> PlannerSettings:
+        if self.robot_knowledge is not None and "world_model" in self.model_fields_set:
+            raise ValueError("give world_model only (robot_knowledge is its old name)")
+        return self
 
 
 class ConditionConfig(_Frozen):

@@ -216,7 +216,7 @@ def _describe(err: ErrorDetails, path: FieldPath, owner: type[BaseModel] | None,
     elif kind.startswith("float_") or kind == "finite_number":
         problem, fix = f"expected a number, got {shown}", f"write a number{hint}"
     elif kind.startswith("bool_"):
-        problem, fix = f"expected true or false, got {shown}", "write true or false"
+        problem, fix = f"expected true or false, got {shown}", f"write true or false{hint}"
     elif kind == "string_type":
         problem = f"expected text, got {shown}"
         fix = "write text; put it in quotes if YAML reads it as a number, date or true/false"

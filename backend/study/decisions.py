@@ -28,7 +28,7 @@ from typing import Any
 
 from backend.domain.actions import HumanAction, RobotAction
 from backend.domain.grid import GridMap
-from backend.domain.rules import Game, RoundParams, WorldState
+from backend.domain.rules import Game, WorldState
 from backend.domain.views import robot_view
 from backend.map_library import load_maps
 from backend.planning.pomcp import PlannerConfig
@@ -41,6 +41,7 @@ from backend.policies.planner import (
     bayes_pomcp,
     pomcp,
 )
+from backend.study.stored import round_params
 
 PLANNER_FACTORIES = {"bayes_pomcp": bayes_pomcp, "adv_bayes_pomcp": adversarial_bayes_pomcp,
                      "pomcp": pomcp}
@@ -55,7 +56,7 @@ NO_EXPLANATION_ACTIONS = (int(RobotAction.NO_ASSIST), int(RobotAction.INTERRUPT)
 class DecisionRequest:
     settings: dict[str, Any]  # the condition: policy, style, planner block
     map_name: str
-    rules: dict[str, Any]
+    rules: dict[str, Any]  # Round.rules: a rule it does not name reads as stored.LEGACY_RULES
     world: tuple[Any, ...]
     human_action: int
     policy_state: dict[str, Any]
@@ -87,6 +88,15 @@ def time_bound(settings: dict[str, Any]) -> float | None:
     return float(bound) if bound is not None else None
 
 
+def world_model(planner: dict[str, Any]) -> str:
+    """The planner block's world model; rounds stored before the setting was renamed say
+    ``robot_knowledge`` (robot: the robot's beliefs as the truth, i.e. ``robot_map``)."""
+    legacy = planner.get("robot_knowledge")
+    if legacy is not None:
+        return "robot_map" if legacy == "robot" else str(legacy)
+    return str(planner.get("world_model", "belief"))
+
+
 def build_policy(settings: dict[str, Any], grid: GridMap) -> RobotPolicy:
     """The robot of one condition (a study config's condition block, as a dict)."""
     policy = settings["policy"]
@@ -98,11 +108,11 @@ def build_policy(settings: dict[str, Any], grid: GridMap) -> RobotPolicy:
         planner = settings.get("planner") or {}
         search = PlannerConfig(n_sims=int(planner.get("n_sims", 100)),
                                max_time_s=time_bound(settings))
-        knowledge = planner.get("robot_knowledge", "robot")
-        config: PlannerPolicyConfig = PLANNER_FACTORIES[policy](search, robot_knowledge=knowledge)
+        world = world_model(planner)
+        config: PlannerPolicyConfig = PLANNER_FACTORIES[policy](search, world_model=world)
         if not planner.get("explain", True):
             config = replace(config, robot_actions=NO_EXPLANATION_ACTIONS)
-        return PlannerPolicy(config, true_map=grid if knowledge == "true_map" else None)
+        return PlannerPolicy(config, true_map=grid if world == "true_map" else None)
     raise ValueError(f"unknown policy {policy!r}")
 
 
@@ -110,7 +120,7 @@ def compute_decision(request: DecisionRequest) -> DecisionResult:
     """One robot decision (runs in a worker process)."""
     start = time.perf_counter()
     grid = grid_for(request.map_name)
-    game = Game(grid, RoundParams(**request.rules))
+    game = Game(grid, round_params(request.rules))
     world = WorldState(*request.world)
     policy = build_policy(request.settings, grid)
     policy.restore(request.policy_state)
@@ -134,7 +144,7 @@ def fallback_decision(request: DecisionRequest, reason: str, seconds: float,
     either way, so the next decision continues from the last good one."""
     if policy == "heuristic":
         grid = grid_for(request.map_name)
-        game = Game(grid, RoundParams(**request.rules))
+        game = Game(grid, round_params(request.rules))
         view = robot_view(game, WorldState(*request.world), HumanAction(request.human_action))
         style = str(request.settings.get("style") or "interrupt_explain").upper()
         robot = HeuristicPolicy(RobotAction[style] if style in RobotAction.__members__

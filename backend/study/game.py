@@ -29,17 +29,18 @@ from backend.db.models import Round, Step
 from backend.domain.actions import HumanAction
 from backend.domain.errors import IllegalActionError
 from backend.domain.grid import Direction, cells_of
-from backend.domain.rules import Game, RoundParams, WorldState
+from backend.domain.rules import Game, WorldState
 from backend.domain.turns import TurnOutcome, resolve_turn
 from backend.domain.views import human_view
 from backend.study.decisions import DecisionRequest, DecisionResult, grid_for
 from backend.study.errors import Conflict, InvalidRequest
+from backend.study.stored import round_params
 
 DIRECTIONS = {d.name.lower(): d for d in Direction}
 
 
 def game_for(round_: Round) -> Game:
-    return Game(grid_for(round_.map_name), RoundParams(**round_.rules))
+    return Game(grid_for(round_.map_name), round_params(round_.rules))
 
 
 def world_of(round_: Round) -> WorldState:
@@ -135,7 +136,7 @@ def turn_view(outcome: TurnOutcome) -> dict[str, Any]:
 
 # --- starting and playing -------------------------------------------------------------------
 def initial_world(map_name: str, rules: dict[str, Any]) -> list[Any]:
-    game = Game(grid_for(map_name), RoundParams(**rules))
+    game = Game(grid_for(map_name), round_params(rules))
     return list(game.initial_state())
 
 

@@ -16,7 +16,7 @@ searches; a time-bounded search may legitimately run a different number of simul
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 from sqlalchemy.orm import Session
@@ -31,6 +31,7 @@ from backend.domain.turns import resolve_turn
 from backend.study.decisions import DecisionRequest, compute_decision
 from backend.study.errors import NotFound
 from backend.study.game import board_state, game_for, turn_seed, world_of
+from backend.study.stored import round_params
 
 
 @dataclass(frozen=True)
@@ -136,7 +137,8 @@ def _round_record(round_: Round) -> dict[str, Any]:
         "seed": round_.seed, "status": round_.status, "score": round_.score,
         "steps_used": round_.steps_used, "falls": round_.falls,
         "detections": round_.detections, "reached_goal": round_.reached_goal,
-        "policy_settings": round_.policy_settings, "rules": round_.rules,
+        # the rules the replay applied: a round stored before a rule existed shows it off
+        "policy_settings": round_.policy_settings, "rules": asdict(round_params(round_.rules)),
     }
 
 

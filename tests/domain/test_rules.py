@@ -204,8 +204,9 @@ def test_hand_computed_round_matches_equation_3() -> None:
     game = Game(make_grid(TERRAIN), params)
     turns = [
         (RIGHT, NA), (RIGHT, NA), (DOWN, NA),  # fall into (1,2): 3 steps, 1 fall
-        (D_RIGHT, NA),  # detection: 2 steps, rho
+        # the interruption comes before the detection: right after one it would not take effect
         (DOWN, INT),  # interruption: 1 step
+        (D_RIGHT, NA),  # detection: 2 steps, rho
         (DOWN, NA), (DOWN, NA), (RIGHT, NA), (RIGHT, NA),  # to (2,2)
         (RIGHT, NA), (DOWN, NA),  # (2,3) then goal
     ]

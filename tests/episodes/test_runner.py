@@ -90,7 +90,9 @@ class _AlwaysInterrupt:
 
 
 def test_max_turns_guards_rounds_that_use_no_steps() -> None:
-    params = RoundParams(interruption_steps=0, detection_steps=0)
+    # the paper's intervention rules off: under them every second interruption is a move
+    params = RoundParams(interruption_steps=0, detection_steps=0,
+                         cede_after_interruption=False, cede_after_detection=False)
     human = StaticHuman(0.7, 0.5)
     result = play_round(MAPS["SMALL1"], human, _AlwaysInterrupt(), params, random.Random(0),
                         max_turns=25)

@@ -136,7 +136,7 @@ def test_the_belief_model_samples_several_worlds_and_the_oracle_one() -> None:
     game = Game(grid)
     s = game.initial_state()
     view = robot_view(game, s, HumanAction.MOVE_RIGHT)
-    belief = PlannerPolicy(bayes_pomcp(PlannerConfig(n_sims=50), n_worlds=16))
+    belief = PlannerPolicy(bayes_pomcp(PlannerConfig(n_sims=50), n_worlds=16, proposals_read=0))
     info = belief.decide(view, random.Random(0)).info
     assert info["worlds"] == 16 and info["world_model"] == "belief"
     assert belief._planner is not None
@@ -158,3 +158,30 @@ def test_no_search_when_the_rules_forbid_an_intervention() -> None:
     decision = PlannerPolicy(bayes_pomcp(PlannerConfig(n_sims=50))).decide(view,
                                                                            random.Random(0))
     assert decision.action is RobotAction.NO_ASSIST and decision.info["searched"] is False
+
+
+def test_the_human_heading_for_a_cell_makes_worlds_where_it_is_safe_likelier() -> None:
+    # at (0, 4) on MAP4 the robot reads (1, 4) below as slippery; the human proposes to go there
+    grid = load_maps()["MAP4"]
+    game = Game(grid)
+    s = game.initial_state()
+    for _ in range(4):
+        s = game.step(s, 1, 0)[0]
+    cell = game.layout.cell(1, 4)
+    assert game.robot_believed(s) >> cell & 1
+    view = robot_view(game, s, HumanAction.MOVE_DOWN)
+    shares = {}
+    for read in (0, 1):
+        policy = PlannerPolicy(bayes_pomcp(PlannerConfig(n_sims=20), n_worlds=300,
+                                           proposals_read=read))
+        policy.decide(view, random.Random(4))
+        assert policy._planner is not None
+        root = policy._planner.root.particles
+        shares[read] = sum(bool(p.game and p.game.grid.slippery >> cell & 1)
+                           for p in root) / len(root)
+        # the memory of proposals is part of the snapshot, so a restored robot weighs alike
+        restored = PlannerPolicy(policy.config)
+        restored.restore(policy.snapshot())
+        assert restored.snapshot() == policy.snapshot()
+    assert shares[0] == pytest.approx(MapPrior().p_slippery(True), abs=0.1)
+    assert shares[1] < shares[0] - 0.05
