@@ -6,6 +6,13 @@ first) and returns ``(action, info)``; ``update(action, observation)`` moves the
 observed history and keeps that subtree (tree reuse), reinvigorating the belief when too few
 particles reached it.
 
+Opt-in, against starving an action when returns spread far wider than one step's rewards
+(Tiger, ``tests/planning/test_tiger.py``): ``exploration_scale="range"`` scales UCB's constant
+by the spread of the returns seen at each node (``exploration`` about 1 then); with
+``backup="bellman"`` an action's value is its mean reward plus its children's discounted
+values (a node's value is its best action's), not the mean of every return, so unlucky early
+returns stop holding an action down.
+
 Errors: PlanningError
 ├── an invalid PlannerConfig
 └── planning from an empty belief
@@ -19,7 +26,7 @@ import random
 import time
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Generic, TypeVar
+from typing import Any, Generic, Literal, TypeVar
 
 from backend.planning.model import GenerativeModel, RolloutModel
 
@@ -32,6 +39,10 @@ class PlanningError(Exception):
     """Invalid planner configuration or an impossible planning request."""
 
 
+ExplorationScale = Literal["fixed", "range"]
+Backup = Literal["mean", "bellman"]
+
+
 @dataclass(frozen=True)
 class PlannerConfig:
     """Frozen search settings. ``epsilon`` cuts the search where ``gamma**depth < epsilon``;
@@ -42,6 +53,10 @@ class PlannerConfig:
     gamma: float = 0.99
     epsilon: float = 0.99**30
     exploration: float = 20.0  # c in UCB1: V + c * sqrt(ln N(h) / N(ha))
+    # "range": c above is multiplied by (max - min) of the returns seen through the node
+    exploration_scale: ExplorationScale = "fixed"
+    # "bellman": Q(ha) = mean reward + gamma * sum_o N(hao) V(hao) / N(ha), V(h) = max_a Q(ha)
+    backup: Backup = "mean"
     seed: int = 0
     max_depth: int | None = None
     max_node_particles: int = 1000  # particles kept per history node
@@ -64,6 +79,11 @@ class PlannerConfig:
             raise PlanningError("max_depth must be at least 1")
         if not self.exploration >= 0:  # also refuses NaN
             raise PlanningError("exploration must not be negative")
+        if self.exploration_scale not in ("fixed", "range"):
+            raise PlanningError("exploration_scale must be 'fixed' or 'range', "
+                                f"not {self.exploration_scale!r}")
+        if self.backup not in ("mean", "bellman"):
+            raise PlanningError(f"backup must be 'mean' or 'bellman', not {self.backup!r}")
         if self.max_node_particles < 1 or self.min_particles < 0:
             raise PlanningError("particle limits must be positive")
         if self.reinvigoration_tries < 0 or self.root_min_visits < 0:
@@ -119,6 +139,25 @@ class HistoryNode:
         self.actions: dict[Any, ActionNode] | None = None  # None until expanded
 
 
+# Subclasses carry the opt-in settings' statistics, so the default search never pays for them.
+class StatsActionNode(ActionNode):
+    __slots__ = ("reward", "weighted")
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.reward = 0.0  # mean immediate reward
+        self.weighted = 0.0  # sum over children of N(hao) * V(hao)
+
+
+class StatsHistoryNode(HistoryNode):
+    __slots__ = ("hi", "lo", "v")
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.lo, self.hi = math.inf, -math.inf  # the returns seen through this node
+        self.v = 0.0  # the Bellman value: the best tried action's
+
+
 class POMCP(Generic[S, A, Obs]):
     def __init__(
         self,
@@ -128,10 +167,15 @@ class POMCP(Generic[S, A, Obs]):
     ) -> None:
         self.model = model
         self.config = config
-        self.root = HistoryNode()
+        self._plain = config.exploration_scale == "fixed" and config.backup == "mean"
+        self._scaled = config.exploration_scale == "range"
+        self._bellman = config.backup == "bellman"
+        self._node: type[HistoryNode] = HistoryNode if self._plain else StatsHistoryNode
+        self.root = self._node()
         self.root.particles = list(initial_belief)
         self.last_update_deprived = False
         self._depth_limit = config.depth_limit
+        self._c = config.exploration  # one attribute lookup less in _ucb
         self._rollout = model.rollout if isinstance(model, RolloutModel) else None
         self._deepest = 0
 
@@ -157,11 +201,12 @@ class POMCP(Generic[S, A, Obs]):
         # The tree holds no reference cycles, so reference counting frees it; pausing the
         # cyclic collector keeps it from re-scanning thousands of new nodes mid-search.
         collecting = gc.isenabled()
+        simulate = self._simulate if self._plain else self._simulate_stats
         gc.disable()
         try:
             while sims < budget:
                 state = particles[int(rng.random() * len(particles))]
-                self._simulate(state, root, 0, rng)
+                simulate(state, root, 0, rng)  # type: ignore[arg-type]
                 sims += 1
                 if time.perf_counter() >= deadline:
                     break
@@ -179,6 +224,8 @@ class POMCP(Generic[S, A, Obs]):
             max_depth_reached=self._deepest,
             root_particles=len(particles),
         )
+        if self._scaled and isinstance(root, StatsHistoryNode):
+            info.extra["root_exploration"] = cfg.exploration * (root.hi - root.lo)
         return action, info
 
     def _simulate(self, state: S, node: HistoryNode, depth: int, rng: random.Random) -> float:
@@ -207,8 +254,54 @@ class POMCP(Generic[S, A, Obs]):
         anode.value += (ret - anode.value) / anode.n
         return ret
 
-    def _ucb(self, node: HistoryNode, rng: random.Random,
-             at_root: bool = False) -> tuple[A, ActionNode]:
+    def _simulate_stats(self, state: S, node: StatsHistoryNode, depth: int,
+                        rng: random.Random) -> float:
+        """``_simulate`` for the opt-in settings: also records each node's spread of returns
+        and, with backup="bellman", backs up values instead of returns. Returns the sampled
+        return, as ``_simulate`` does."""
+        if depth > self._depth_limit:
+            return 0.0
+        if depth > self._deepest:
+            self._deepest = depth
+        model = self.model
+        if node.actions is None:
+            node.actions = {a: StatsActionNode() for a in model.actions(state)}
+            node.n += 1
+            node.lo = node.hi = node.v = self._estimate(state, depth, rng)
+            return node.v
+        scale = node.hi - node.lo if self._scaled else 1.0
+        action, anode = self._ucb(node, rng, depth == 0, scale)
+        nxt, obs, reward, terminal = model.step(state, action, rng)
+        gamma = self.config.gamma
+        stats: StatsActionNode = anode  # type: ignore[assignment]
+        if terminal:
+            ret = reward
+        else:
+            child: StatsHistoryNode | None = anode.children.get(obs)  # type: ignore[assignment]
+            if child is None:
+                child = StatsHistoryNode()
+                anode.children[obs] = child
+            if len(child.particles) < self.config.max_node_particles:
+                child.particles.append(nxt)
+            before = child.n * child.v
+            ret = reward + gamma * self._simulate_stats(nxt, child, depth + 1, rng)
+            stats.weighted += child.n * child.v - before  # a cut-off child adds nothing
+        node.n += 1
+        anode.n += 1
+        if self._bellman:  # terminal and cut-off steps count in N(ha) with value 0 after
+            stats.reward += (reward - stats.reward) / anode.n
+            anode.value = stats.reward + gamma * stats.weighted / anode.n
+            node.v = max(other.value for other in node.actions.values() if other.n)
+        else:
+            anode.value += (ret - anode.value) / anode.n
+        if ret < node.lo:
+            node.lo = ret
+        if ret > node.hi:
+            node.hi = ret
+        return ret
+
+    def _ucb(self, node: HistoryNode, rng: random.Random, at_root: bool = False,
+             scale: float = 1.0) -> tuple[A, ActionNode]:
         assert node.actions is not None
         floor = max(1, self.config.root_min_visits) if at_root else 1
         untried = [a for a, child in node.actions.items() if child.n < floor]
@@ -216,7 +309,7 @@ class POMCP(Generic[S, A, Obs]):
             action = untried[int(rng.random() * len(untried))] if len(untried) > 1 else untried[0]
             return action, node.actions[action]
         log_n = math.log(node.n)
-        c = self.config.exploration
+        c = self._c * scale
         best_score = -math.inf
         best: tuple[A, ActionNode] | None = None
         for action, child in node.actions.items():
@@ -279,7 +372,7 @@ class POMCP(Generic[S, A, Obs]):
         old = self.root
         anode = old.actions.get(action) if old.actions else None
         child = anode.children.get(observation) if anode and keep_subtree else None
-        new = child if child is not None else HistoryNode()
+        new = child if child is not None else self._node()
         self.last_update_deprived = False
         if particles is not None:
             new.particles = list(particles)

@@ -333,6 +333,8 @@ def test_different_seeds_can_differ() -> None:
     {"max_depth": 0},
     {"max_depth": -3, "gamma": 1.0},
     {"exploration": -1.0},
+    {"exploration_scale": "log"},
+    {"backup": "max"},
     {"max_node_particles": 0},
     {"min_particles": -1},
     {"n_sims": 0, "max_time_s": float("nan")},  # would never stop: NaN is no time bound
@@ -348,6 +350,7 @@ def test_invalid_configs_raise(kwargs: dict[str, object]) -> None:
     {"gamma": 1.0, "max_depth": 5},
     {"epsilon": 1.0, "max_depth": 5},
     {"exploration": 0.0},
+    {"exploration": 1.0, "exploration_scale": "range", "backup": "bellman"},
     {"min_particles": 0},
 ])
 def test_valid_configs(kwargs: dict[str, object]) -> None:
