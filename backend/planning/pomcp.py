@@ -6,12 +6,10 @@ first) and returns ``(action, info)``; ``update(action, observation)`` moves the
 observed history and keeps that subtree (tree reuse), reinvigorating the belief when too few
 particles reached it.
 
-Opt-in, against starving an action when returns spread far wider than one step's rewards
-(Tiger, ``tests/planning/test_tiger.py``): ``exploration_scale="range"`` scales UCB's constant
-by the spread of the returns seen at each node (``exploration`` about 1 then); with
-``backup="bellman"`` an action's value is its mean reward plus its children's discounted
-values (a node's value is its best action's), not the mean of every return, so unlucky early
-returns stop holding an action down.
+Opt-in against starving an action when returns spread far wider than one step's rewards
+(Tiger): ``exploration_scale="range"`` scales UCB's constant by the spread of returns seen at
+each node; ``backup="bellman"`` values an action by its mean reward plus its children's
+discounted values, so unlucky early returns stop holding it down.
 
 Errors: PlanningError
 ├── an invalid PlannerConfig
@@ -64,6 +62,7 @@ class PlannerConfig:
     reinvigoration_tries: int = 2000
     root_min_visits: int = 0  # every root action is tried this often before UCB takes over
     default_margin: float = 0.0  # keep the default action unless another beats it by this
+    default_z: float = 0.0  # ... and by this many standard errors of the two values' difference
 
     def __post_init__(self) -> None:
         if self.n_sims < 1 and self.max_time_s is None:
@@ -79,17 +78,17 @@ class PlannerConfig:
             raise PlanningError("max_depth must be at least 1")
         if not self.exploration >= 0:  # also refuses NaN
             raise PlanningError("exploration must not be negative")
-        if self.exploration_scale not in ("fixed", "range"):
-            raise PlanningError("exploration_scale must be 'fixed' or 'range', "
-                                f"not {self.exploration_scale!r}")
-        if self.backup not in ("mean", "bellman"):
-            raise PlanningError(f"backup must be 'mean' or 'bellman', not {self.backup!r}")
+        for name, allowed in (("exploration_scale", ("fixed", "range")),
+                              ("backup", ("mean", "bellman"))):
+            if getattr(self, name) not in allowed:
+                raise PlanningError(f"{name} must be '{allowed[0]}' or '{allowed[1]}', "
+                                    f"not {getattr(self, name)!r}")
         if self.max_node_particles < 1 or self.min_particles < 0:
             raise PlanningError("particle limits must be positive")
         if self.reinvigoration_tries < 0 or self.root_min_visits < 0:
             raise PlanningError("reinvigoration_tries and root_min_visits must not be negative")
-        if not self.default_margin >= 0:  # also refuses NaN
-            raise PlanningError("default_margin must not be negative")
+        if not (self.default_margin >= 0 and self.default_z >= 0):  # also refuses NaN
+            raise PlanningError("default_margin and default_z must not be negative")
 
     @property
     def depth_limit(self) -> int:
@@ -110,23 +109,20 @@ class SearchInfo:
     extra: dict[str, Any] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
-        return {
-            "n_sims": self.n_sims,
-            "elapsed_s": self.elapsed_s,
-            "action_values": {str(k): v for k, v in self.action_values.items()},
-            "visit_counts": {str(k): v for k, v in self.visit_counts.items()},
-            "max_depth_reached": self.max_depth_reached,
-            "root_particles": self.root_particles,
-            **self.extra,
-        }
+        return {"n_sims": self.n_sims, "elapsed_s": self.elapsed_s,
+                "action_values": {str(k): v for k, v in self.action_values.items()},
+                "visit_counts": {str(k): v for k, v in self.visit_counts.items()},
+                "max_depth_reached": self.max_depth_reached,
+                "root_particles": self.root_particles, **self.extra}
 
 
 class ActionNode:
-    __slots__ = ("children", "n", "value")
+    __slots__ = ("children", "m2", "n", "value")
 
     def __init__(self) -> None:
         self.n = 0
         self.value = 0.0
+        self.m2 = 0.0  # sum of squared deviations of the returns (Welford), for their spread
         self.children: dict[Any, HistoryNode] = {}
 
 
@@ -251,7 +247,9 @@ class POMCP(Generic[S, A, Obs]):
             ret = reward + self.config.gamma * self._simulate(nxt, child, depth + 1, rng)
         node.n += 1
         anode.n += 1
-        anode.value += (ret - anode.value) / anode.n
+        delta = ret - anode.value
+        anode.value += delta / anode.n
+        anode.m2 += delta * (ret - anode.value)
         return ret
 
     def _simulate_stats(self, state: S, node: StatsHistoryNode, depth: int,
@@ -293,7 +291,9 @@ class POMCP(Generic[S, A, Obs]):
             anode.value = stats.reward + gamma * stats.weighted / anode.n
             node.v = max(other.value for other in node.actions.values() if other.n)
         else:
-            anode.value += (ret - anode.value) / anode.n
+            delta = ret - anode.value
+            anode.value += delta / anode.n
+            anode.m2 += delta * (ret - anode.value)
         if ret < node.lo:
             node.lo = ret
         if ret > node.hi:
@@ -341,27 +341,25 @@ class POMCP(Generic[S, A, Obs]):
 
     def _greedy(self, node: HistoryNode, default: A | None) -> A:
         """The best-valued root action; a model's default action (e.g. "do nothing") is kept
-        unless another beats it by more than ``default_margin``."""
+        unless another beats it by more than ``default_margin`` and ``default_z`` standard
+        errors of the difference (the noise of a small search)."""
         assert node.actions is not None
         tried = [(child.value, child.n, a) for a, child in node.actions.items() if child.n]
         if not tried:
             return default if default is not None else next(iter(node.actions))
         value, _, best = max(tried, key=lambda t: (t[0], t[1]))
         keep = node.actions.get(default) if default is not None else None
-        if keep is not None and keep.n and value - keep.value <= self.config.default_margin:
-            return default  # type: ignore[return-value]
-        return best  # type: ignore[no-any-return]
+        if keep is None or not keep.n:
+            return best  # type: ignore[no-any-return]
+        need, other = self.config.default_margin, node.actions[best]
+        if self.config.default_z and keep.n > 1 and other.n > 1:
+            se = math.sqrt(keep.m2 / (keep.n - 1) / keep.n + other.m2 / (other.n - 1) / other.n)
+            need = max(need, self.config.default_z * se)
+        return default if value - keep.value <= need else best  # type: ignore[return-value]
 
     # --- tree reuse ----------------------------------------------------------------------
-    def update(
-        self,
-        action: A,
-        observation: Obs,
-        rng: random.Random,
-        *,
-        particles: Sequence[S] | None = None,
-        keep_subtree: bool = True,
-    ) -> None:
+    def update(self, action: A, observation: Obs, rng: random.Random, *,
+               particles: Sequence[S] | None = None, keep_subtree: bool = True) -> None:
         """Make the history (root, action, observation) the new root.
 
         ``particles`` replaces the new root's belief with the caller's exact posterior (as

@@ -67,9 +67,11 @@ class PlannerPolicyConfig:
     robot_actions: tuple[int, ...] = ALL_ROBOT_ACTIONS
     # the search keeps the model's default answer (the steering robot's: take control when the
     # move leaves the robot's path; the adversary's: let it through) unless another answer's
-    # value is higher by more than this many points (at 100 simulations root values carry a
-    # few points of noise; see docs/simulation-results.md for how it was chosen)
-    default_margin: float = 3.0
+    # value is higher by more than this many points and this many standard errors of the
+    # difference (at 100 simulations root values carry a few points of noise; see
+    # docs/simulation-results.md for how they were chosen)
+    default_margin: float = 1.0
+    default_z: float = 2.0
     # the sampled worlds are weighed by how likely the human's latest proposals are in each
     # (0: not at all; more than the current one overweighs the imagined human's model)
     proposals_read: int = 1
@@ -83,8 +85,8 @@ class PlannerPolicyConfig:
     def __post_init__(self) -> None:
         if self.world_model not in WORLD_MODELS:
             raise ValueError(f"world_model must be one of {', '.join(WORLD_MODELS)}")
-        if not self.default_margin >= 0:
-            raise ValueError("default_margin must not be negative")
+        if not (self.default_margin >= 0 and self.default_z >= 0):
+            raise ValueError("default_margin and default_z must not be negative")
         if self.proposals_read < 0:
             raise ValueError("proposals_read must not be negative")
         if self.n_worlds < 1:
@@ -168,8 +170,10 @@ class PlannerPolicy:
                                worlds[i % len(worlds)]) for i in range(n)]
         planner = self._planner
         if planner is None or self._last_action is None or not cfg.reuse_tree:
-            margin = max(cfg.search.default_margin, cfg.default_margin)
-            planner = POMCP(model, replace(cfg.search, default_margin=margin), particles)
+            settings = replace(cfg.search,
+                               default_margin=max(cfg.search.default_margin, cfg.default_margin),
+                               default_z=max(cfg.search.default_z, cfg.default_z))
+            planner = POMCP(model, settings, particles)
         else:
             readings = view.believed_slippery & view.layout.around[view.pos]
             obs = pack_observation(readings, view.state.prev_fell, human)

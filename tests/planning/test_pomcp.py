@@ -391,3 +391,33 @@ def test_default_margin_yields_to_a_clearly_better_action() -> None:
     # without a default_action the margin has nothing to protect
     plain = Bandit({0: 0.0, 1: 0.5})
     assert POMCP(plain, PlannerConfig(n_sims=40, default_margin=1.0), [0]).plan()[0] == 1
+
+
+class NoisyBandit:
+    """One step: action 0 (the default) pays N(0, sd), action 1 pays N(lead, sd)."""
+
+    def __init__(self, lead: float, sd: float = 10.0) -> None:
+        self.lead, self.sd = lead, sd
+
+    def actions(self, state: int) -> tuple[int, ...]:
+        return (0, 1)
+
+    def default_action(self, state: int) -> int:
+        return 0
+
+    def step(self, state: int, action: int, rng: random.Random) -> tuple[int, int, float, bool]:
+        return state, 0, rng.gauss(self.lead if action else 0.0, self.sd), True
+
+
+def test_default_z_keeps_the_default_unless_the_lead_is_beyond_the_noise() -> None:
+    def choices(lead: float, z: float) -> int:
+        config = PlannerConfig(n_sims=40, max_depth=1, gamma=1.0, exploration=0.0,
+                               root_min_visits=20, default_z=z)
+        return sum(POMCP(NoisyBandit(lead), config, [0]).plan(random.Random(seed))[0]
+                   for seed in range(200))
+    # a lead of 1 with sd 10 at 20 visits each (standard error of the difference about 3.2)
+    assert choices(1.0, 0.0) > 100  # the raw means pick the better arm more often than not
+    assert choices(1.0, 2.0) < 20  # only about 2.5 % of searches see a 2-sigma lead
+    assert choices(25.0, 2.0) == 200  # a lead of about 8 standard errors always wins
+    with pytest.raises(PlanningError, match="default_z"):
+        PlannerConfig(default_z=-1.0)
