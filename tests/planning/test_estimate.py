@@ -100,3 +100,21 @@ def test_adversarial_estimate_is_negated() -> None:
 def test_unknown_rollout_is_refused() -> None:
     with pytest.raises(ValueError, match="rollout must be one of"):
         TeamModel(model().game, rollout="clever")
+
+
+def test_the_steering_robot_overrules_only_moves_that_bring_the_goal_no_closer() -> None:
+    from backend.planning.team_model import off_robot_path
+
+    game = Game(make_grid(["BFFF", "FHFF", "FFFF", "FFFG"]))
+    start = game.initial_state()
+    right, down = int(HumanAction.MOVE_RIGHT), int(HumanAction.MOVE_DOWN)
+    # from the start both right and down are shortest: neither is overruled
+    assert not off_robot_path(game, start, right) and not off_robot_path(game, start, down)
+    at = start._replace(pos=1)  # (0, 1): down enters the hole, left walks away
+    assert off_robot_path(game, at, down)
+    assert off_robot_path(game, at, int(HumanAction.MOVE_LEFT))
+    assert not off_robot_path(game, at, right)
+    # a sensor check, or the turn after an interruption, is never overruled
+    assert not off_robot_path(game, at, int(HumanAction.DETECT_DOWN))
+    stopped = at._replace(prev_robot=int(RobotAction.INTERRUPT), prev_human=down)
+    assert not off_robot_path(game, stopped, down)
