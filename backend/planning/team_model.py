@@ -130,9 +130,9 @@ class TeamModel:
 
     def default_action(self, state: TeamState) -> int:
         """What the robot does unless the search finds better: the steering robot of the
-        leaf values (take control, explaining when it may, when the proposed move leaves the
-        robot's shortest path; otherwise let it through). The adversarial model's default is
-        letting every move through."""
+        leaf values (take control, explaining when it may, when the proposed move brings the
+        team no closer to the goal on the robot's map; otherwise let it through). The
+        adversarial model's default is letting every move through."""
         game = state.game or self.game
         human = state.human
         if (self.sign > 0 and self._steer != int(RobotAction.NO_ASSIST)
@@ -182,8 +182,8 @@ class TeamModel:
 
     def estimate(self, state: TeamState, depth: int, max_depth: int, gamma: float) -> float:
         """A leaf's value without a rollout, on the state's world, under a steering robot: the
-        pending human action is answered as that robot would (it takes control when the move
-        leaves its own shortest path and the rules let it intervene, otherwise the move goes
+        pending human action is answered as that robot would (``off_robot_path``: it takes
+        control when the move brings the team no closer and the rules let it, otherwise it goes
         through, so a fall, or a persistent human's repeat after an interruption, counts),
         then the robot steers along its shortest path on its own beliefs, reading the cells
         around it as it goes and falling wherever that world is slippery (each fall costs

@@ -76,8 +76,8 @@ class PlannerPolicyConfig:
     # (0: not at all; more than the current one overweighs the imagined human's model)
     proposals_read: int = 1
     reuse_tree: bool = True
-    # How new leaves are valued: "estimate" (the default: the pending move, then the sampled
-    # world's safe shortest path to the goal, valued to the end of the round), "uniform" (the
+    # How new leaves are valued: "estimate" (the default: the pending move answered by a
+    # steering robot, then its walk to the goal, valued to the end of the round), "uniform" (the
     # paper's rollouts with uniformly random robot answers) or "no_assist" (rollouts without
     # interventions); see docs/simulation-results.md for how they compare.
     rollout: str = "estimate"
@@ -162,7 +162,8 @@ class PlannerPolicy:
         human = int(view.human_action)
         # identical particles carry no more information than one of them
         counts = self.belief.distinct if len(self.belief.distinct) == 1 else self.belief.particles
-        self._proposals = [*self._proposals, (view.state, human)][-cfg.proposals_read:]
+        keep = cfg.proposals_read
+        self._proposals = [*self._proposals, (view.state, human)][-keep:] if keep else []
         if len(worlds) > 1 and cfg.proposals_read:
             worlds = self._weigh_by_proposals(model, worlds, rng)
         n = max(len(counts), len(worlds))

@@ -139,6 +139,7 @@ def test_the_belief_model_samples_several_worlds_and_the_oracle_one() -> None:
     belief = PlannerPolicy(bayes_pomcp(PlannerConfig(n_sims=50), n_worlds=16, proposals_read=0))
     info = belief.decide(view, random.Random(0)).info
     assert info["worlds"] == 16 and info["world_model"] == "belief"
+    assert belief.snapshot()["proposals"] == []  # proposals_read=0 keeps no memory of them
     assert belief._planner is not None
     worlds = {id(p.game) for p in belief._planner.root.particles}
     assert len(worlds) == 16
