@@ -13,7 +13,8 @@ under the paper's intervention rules. One line per policy and map:
 same proposal (the same move from the same cell) as on the turn before: a robot that blocks a
 persistent human scores high. ``oracle`` plans on the true map and knows the user's
 compliance: the upper bound. Then one line per target of issue 14, with ``met=yes|no``.
-``--quick`` (under 3 minutes on this 2-core machine) plays 6 episodes per policy and map.
+``--quick`` (under 3 minutes on this 2-core machine) plays 20 episodes per policy and map
+(with 6, one failed episode already reads as a goal rate of 0.83, below the 0.9 target).
 """
 
 from __future__ import annotations
@@ -138,12 +139,12 @@ def targets(lines: Sequence[Line]) -> list[str]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--quick", action="store_true", help="6 episodes per policy and map")
+    parser.add_argument("--quick", action="store_true", help="20 episodes per policy and map")
     parser.add_argument("--episodes", type=int, default=None, help="episodes per policy and map")
     parser.add_argument("--sims", type=int, default=100, help="simulations per decision")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes")
     args = parser.parse_args()
-    episodes = args.episodes or (6 if args.quick else 40)
+    episodes = args.episodes or (20 if args.quick else 40)
     jobs = [(name, m, episodes, args.sims) for name in POLICIES for m in SIM_MAPS]
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         lines = list(pool.map(measure, jobs))

@@ -48,6 +48,7 @@ rules:              # the paper's values for its user studies
   sensor_limit: null   # Study 1 did not limit the sensor
   cede_after_interruption: true   # the paper's rule: no intervention right after an interruption
   cede_after_detection: true      # the paper's rule: no intervention right after a sensor check
+  cut_off_crosses_fewest: true    # where the robot believes the goal cut off, it crosses as few cells it believes slippery as it can
 
 # Labels are neutral letters; participants never see the condition names.
 conditions:

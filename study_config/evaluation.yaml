@@ -59,6 +59,7 @@ rules:
   sensor_limit: 5
   cede_after_interruption: true   # the paper's rule: no intervention right after an interruption
   cede_after_detection: true      # the paper's rule: no intervention right after a sensor check
+  cut_off_crosses_fewest: true    # where the robot believes the goal cut off, it crosses as few cells it believes slippery as it can
 
 conditions:
   - id: heuristic

@@ -8,6 +8,7 @@ the planner's thousands of path queries per decision into dictionary look-ups.
 
 from __future__ import annotations
 
+import heapq
 import random
 from collections import deque
 
@@ -24,7 +25,7 @@ class DistanceOracle:
     each planner/search owns its oracle (creating one is cheap)."""
 
     __slots__ = ("_best_cache", "_cache", "_goal", "_layout", "_max_entries", "_next_cache",
-                 "_size", "_table")
+                 "_size", "_soft_cache", "_table")
 
     def __init__(self, layout: Layout, *, max_entries: int = 4096) -> None:
         self._layout = layout
@@ -34,6 +35,7 @@ class DistanceOracle:
         self._cache: dict[int, tuple[int, ...]] = {}
         self._next_cache: dict[int, tuple[int, ...]] = {}
         self._best_cache: dict[int, tuple[tuple[int, ...], ...]] = {}
+        self._soft_cache: dict[tuple[int, int], tuple[int, ...]] = {}
         self._max_entries = max_entries
 
     def serves(self, layout: Layout) -> bool:
@@ -51,6 +53,43 @@ class DistanceOracle:
             found = self._bfs(blocked)
             self._cache[blocked] = found
         return found
+
+    def distances_crossing_fewest(self, blocked: int, soft: int) -> tuple[int, ...]:
+        """Like ``distances``, but ``soft`` cells may be crossed at a price: each costs as much
+        as a walk across the whole map, so the values lead along a way that crosses as few
+        soft cells as possible and is the shortest of those. Each value is the way's cost from
+        that cell counting the cell itself, so a best next cell is still the neighbour with
+        the lowest value, one below the current cell's (which is never soft: the team stands
+        on cells it has seen). Where ``soft`` is empty this equals ``distances(blocked)``."""
+        blocked &= ~(1 << self._goal)
+        soft &= ~(blocked | 1 << self._goal)
+        key = (blocked, soft)
+        found = self._soft_cache.get(key)
+        if found is None:
+            if len(self._soft_cache) >= self._max_entries:
+                self._soft_cache.clear()
+            found = self._dijkstra(blocked, soft)
+            self._soft_cache[key] = found
+        return found
+
+    def _dijkstra(self, blocked: int, soft: int) -> tuple[int, ...]:
+        price = self._size + 1
+        dist = [UNREACHABLE] * self._size  # cost to the goal, not counting the cell itself
+        dist[self._goal] = 0
+        heap = [(0, self._goal)]
+        table = self._table
+        while heap:
+            d, cell = heapq.heappop(heap)
+            if d > dist[cell]:
+                continue
+            # entering ``cell`` from a neighbour costs a move, plus the price if it is soft
+            nd = d + 1 + (price if soft >> cell & 1 else 0)
+            for nxt in table[cell]:
+                if nxt >= 0 and nd < dist[nxt] and not blocked >> nxt & 1:
+                    dist[nxt] = nd
+                    heapq.heappush(heap, (nd, nxt))
+        return tuple(d + price if soft >> c & 1 and d < UNREACHABLE else d
+                     for c, d in enumerate(dist))
 
     def _bfs(self, blocked: int) -> tuple[int, ...]:
         dist = [UNREACHABLE] * self._size

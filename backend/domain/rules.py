@@ -49,6 +49,9 @@ class RoundParams:
     # team did not move) or after a detection
     cede_after_interruption: bool = True
     cede_after_detection: bool = True
+    # when the robot believes the goal cut off, its take-control way crosses as few cells it
+    # believes slippery as it can (False: the earlier way, which ignored those beliefs)
+    cut_off_crosses_fewest: bool = True
 
     def __post_init__(self) -> None:
         if self.max_steps < 1:
@@ -127,6 +130,7 @@ class Game:
         self._robot_dist: tuple[int, ...] = ()
         self._cede_interrupt = p.cede_after_interruption
         self._cede_detect = p.cede_after_detection
+        self._crosses_fewest = p.cut_off_crosses_fewest
 
     # --- state ---------------------------------------------------------------------------
     def initial_state(self) -> WorldState:
@@ -198,9 +202,11 @@ class Game:
     def robot_direction(self, s: WorldState) -> Direction:
         """The robot's take-control move: one step along its shortest path on its own map,
         avoiding holes and cells it believes slippery (ties: the first in Direction order).
-        If it believes the goal unreachable it avoids only the holes and the cells known to
-        be slippery (a fall or the sensor showed them): that way exists on every valid map,
-        and the robot never walks into a cell it has seen the team fall into."""
+        If it believes the goal unreachable it avoids the holes and the cells known to be
+        slippery (a fall or the sensor showed them), and crosses as few of the cells it only
+        believes slippery as it can (the shortest such way): that way exists on every valid
+        map, the robot never walks into a cell it has seen the team fall into, and it does not
+        walk through several cells it reads as slippery where one would do."""
         return Direction(self._robot_dir(s))
 
     def robot_distances(self, s: WorldState) -> tuple[int, ...]:
@@ -214,7 +220,8 @@ class Game:
             self._robot_dist = self.oracle.distances(blocked)
         dist = self._robot_dist
         if dist[s.pos] >= UNREACHABLE:
-            dist = self.oracle.distances(holes | known)
+            dist = (self.oracle.distances_crossing_fewest(holes | known, blocked)
+                    if self._crosses_fewest else self.oracle.distances(holes | known))
             if dist[s.pos] >= UNREACHABLE:  # only in a world the rules were not given as
                 dist = self.oracle.distances(holes)  # true (a planner's belief map)
         return dist

@@ -114,7 +114,10 @@ class ResponsiveHuman(ABC):
                 return HumanAction.move(opposing), False
             # Opposing is impossible only when the move back leaves the grid (a take-control
             # that ended in a fall and a restart); the human then simply moves on.
-        return HumanAction.move(self.planner.move(view, rng, exclude=opposing)), True
+        # complying is doing something else, unless everything else is a hole (then the
+        # planner's move is the stopped one again, which the rules count as a refusal)
+        direction = self.planner.move(view, rng, exclude=opposing)
+        return HumanAction.move(direction), direction != opposing
 
     @staticmethod
     def _opposing(view: HumanView) -> Direction | None:

@@ -108,8 +108,16 @@ class KnowledgePlanner:
         self, view: HumanView, rng: random.Random, exclude: Direction | None = None
     ) -> Direction:
         """A shortest-path move on the human's knowledge (random among ties). When its
-        knowledge leaves no path it avoids only holes; if even that fails, any allowed move."""
+        knowledge leaves no path it avoids only holes; if even that fails, any allowed move.
+        With ``random_moves="safe"`` it never enters a hole while another move exists, even
+        the excluded one: told to do something else where every other move is a hole, a
+        person goes on with what they proposed rather than into the hole."""
+        if self._goes_on(view, exclude):
+            assert exclude is not None
+            return exclude
         options = _allowed(view, exclude)
+        if self.random_moves == "safe":
+            options = _out_of_holes(view, options)
         oracle = self.oracle(view.layout)
         row = view.layout.step_table[view.pos]
         for blocked in (self.blocked(view), view.layout.holes):
@@ -125,13 +133,29 @@ class KnowledgePlanner:
     ) -> Direction:
         """The epsilon-greedy move: a random move with probability 1 - psi, else greedy.
         ``exclude`` removes one direction (the opposing move when complying)."""
+        if self._goes_on(view, exclude):
+            assert exclude is not None
+            return exclude
         if rng.random() < self.epsilon:
             options = _allowed(view, exclude)
             if self.random_moves == "safe":
                 # still one uniform pick from rng, only among fewer options
-                options = self.safe(view, options) or options
+                options = self.safe(view, options) or _out_of_holes(view, options)
             return options[rng.randrange(len(options))]
         return self.greedy(view, rng, exclude)
+
+    def _goes_on(self, view: HumanView, exclude: Direction | None) -> bool:
+        """With safe moves, whether a human told to do something other than ``exclude`` goes
+        on with it: every other move enters a hole or a cell it believes slippery (one it
+        fell into, say) and ``exclude`` enters neither. No one complies into a known danger."""
+        if exclude is None or self.random_moves != "safe":
+            return False
+        moves = legal_moves(view)
+        if exclude not in moves:
+            return False
+        blocked, row = self.blocked(view), view.layout.step_table[view.pos]
+        return (not blocked >> row[exclude] & 1
+                and all(blocked >> row[d] & 1 for d in moves if d != exclude))
 
     def safe(self, view: HumanView, options: Sequence[Direction]) -> list[Direction]:
         """The ``options`` that enter no cell the greedy branch avoids."""
@@ -140,6 +164,14 @@ class KnowledgePlanner:
         blocked = self.blocked(view)
         row = view.layout.step_table[view.pos]
         return [d for d in options if not blocked >> row[d] & 1]
+
+
+def _out_of_holes(view: HumanView, options: list[Direction]) -> list[Direction]:
+    """``options`` without the moves into holes; if only holes are left, the legal moves that
+    enter none (the excluded one included); if there are none, ``options``."""
+    holes, row = view.layout.holes, view.layout.step_table[view.pos]
+    kept = [d for d in options if not holes >> row[d] & 1]
+    return kept or [d for d in legal_moves(view) if not holes >> row[d] & 1] or options
 
 
 def _allowed(view: HumanView, exclude: Direction | None) -> list[Direction]:

@@ -302,6 +302,15 @@ class TeamModel:
         options = self._moves[pos]
         if exclude >= 0 and exclude in options and len(options) > 1:
             options = tuple(d for d in options if d != exclude)
+            if sim.safe_random_moves and not sim.random_walk:
+                # every other move enters a hole or a cell the human believes slippery: a
+                # person goes on as proposed (unless that is as bad, or only holes are left)
+                row = self._table[pos]
+                danger = self._holes | (game or self.game).human_believed(world)
+                if all(danger >> row[d] & 1 for d in options) and (
+                        not danger >> row[exclude] & 1
+                        or all(self._holes >> row[d] & 1 for d in options)):
+                    return exclude
         if not sim.random_walk:
             blocked = self._holes | (game or self.game).human_believed(world)
             if rng.random() >= sim.epsilon:

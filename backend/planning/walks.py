@@ -73,8 +73,8 @@ class RobotWalker:
                 if readings & new:
                     known |= readings & new
                     dist = distances(holes | known)
-            if dist[cell] >= UNREACHABLE:
-                dist = distances(holes | fallen)  # the robot's own move falls back to this
+            if dist[cell] >= UNREACHABLE:  # the robot's own move falls back to this
+                dist = self._cut_off(game, holes | fallen, known & ~fallen)
                 if dist[cell] >= UNREACHABLE:
                     break
             nxt = _downhill(table[cell], dist)
@@ -101,15 +101,14 @@ class RobotWalker:
         revealed, seen = world.revealed, world.robot_seen
         dist = self.oracle.distances(holes | believed)
         if dist[world.pos] >= UNREACHABLE:  # the robot's move avoids only what it knows
-            dist = self.oracle.distances(holes | (revealed & believed))
+            dist = self._cut_off(game, holes | (revealed & believed), believed & ~revealed)
             if dist[world.pos] >= UNREACHABLE:
                 return math.inf, 0.0
-        total = dist[world.pos]
-        restart = dist[lay.start] if lay.start != world.pos else total
+        path = _path(table, dist, world.pos, goal)
+        total = len(path)
+        restart = len(_path(table, dist, lay.start, goal)) if lay.start != world.pos else total
         moves, falls = float(total), 0.0
-        cell = world.pos
-        for step in range(1, total + 1):
-            cell = _downhill(table[cell], dist)
+        for step, cell in enumerate(path, start=1):
             bit = 1 << cell
             if cell == goal or revealed & bit:
                 continue
@@ -122,6 +121,24 @@ class RobotWalker:
             moves += q * (step + restart - (total - step))
             falls += q
         return moves, falls
+
+    def _cut_off(self, game: Game, blocked: int, believed: int) -> tuple[int, ...]:
+        """The robot's way where it believes the goal cut off (``Game.robot_distances``)."""
+        if game.params.cut_off_crosses_fewest:
+            return self.oracle.distances_crossing_fewest(blocked, believed)
+        return self.oracle.distances(blocked)
+
+
+def _path(table: tuple[tuple[int, int, int, int], ...], dist: tuple[int, ...], cell: int,
+          goal: int) -> list[int]:
+    """The cells a walk downhill on ``dist`` enters from ``cell`` to the goal."""
+    out: list[int] = []
+    while cell != goal and len(out) < len(dist):
+        cell = _downhill(table[cell], dist)
+        if cell < 0:
+            break
+        out.append(cell)
+    return out
 
 
 def _downhill(row: tuple[int, int, int, int], dist: tuple[int, ...]) -> int:

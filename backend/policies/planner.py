@@ -75,6 +75,9 @@ class PlannerPolicyConfig:
     # the sampled worlds are weighed by how likely the human's latest proposals are in each
     # (0: not at all; more than the current one overweighs the imagined human's model)
     proposals_read: int = 1
+    # each proposal's likelihood gets this floor (real people are not exactly the imagined
+    # human): the higher, the less one proposal moves the weights
+    proposal_floor: float = 0.05
     reuse_tree: bool = True
     # How new leaves are valued: "estimate" (the default: the pending move answered by a
     # steering robot, then its walk to the goal, valued to the end of the round), "uniform" (the
@@ -89,6 +92,8 @@ class PlannerPolicyConfig:
             raise ValueError("default_margin and default_z must not be negative")
         if self.proposals_read < 0:
             raise ValueError("proposals_read must not be negative")
+        if not 0 < self.proposal_floor <= 1:
+            raise ValueError("proposal_floor must lie in (0, 1]")
         if self.n_worlds < 1:
             raise ValueError("n_worlds must be at least 1")
         if not self.robot_actions or any(a not in ALL_ROBOT_ACTIONS for a in self.robot_actions):
@@ -203,10 +208,11 @@ class PlannerPolicy:
         each (a human who steers around a cell may see it as slippery). A floor on each
         factor keeps every world possible: real people are not exactly the imagined human."""
         weights = []
+        floor = self.config.proposal_floor
         for game in worlds:
             weight = 1.0
             for state, human in self._proposals:
-                weight *= 0.05 + model.proposal_likelihood(state, human, game)
+                weight *= floor + model.proposal_likelihood(state, human, game)
             weights.append(weight)
         if max(weights) - min(weights) <= 1e-12 * max(weights):
             return worlds
@@ -293,8 +299,13 @@ def bayes_pomcp(search: PlannerConfig | None = None, **overrides: Any) -> Planne
 
 def adversarial_bayes_pomcp(search: PlannerConfig | None = None,
                             **overrides: Any) -> PlannerPolicyConfig:
+    """Bayes-POMCP on the negated team reward. Its leaves are valued by rollouts in which the
+    robot lets every move through (the human walking alone), not by the helpful steering
+    robot's walk: an adversary that will not help later must not value a leaf as if it
+    would. It then lowers team reward mostly by letting the human walk into what the human
+    misjudges, stepping in on about one turn in eight (docs/simulation-results.md)."""
     base = PlannerPolicyConfig(name="adv_bayes_pomcp", search=search or PlannerConfig(),
-                               sign=-1.0)
+                               sign=-1.0, rollout="no_assist")
     return replace(base, **overrides)
 
 

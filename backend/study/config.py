@@ -155,6 +155,11 @@ class RulesConfig(_Frozen):
                                           description=_CEDE.format("it stopped one"))
     cede_after_detection: bool = Field(default=True, strict=True,
                                        description=_CEDE.format("a sensor check"))
+    cut_off_crosses_fewest: bool = Field(
+        default=True, strict=True,
+        description="true = when the robot believes the goal cut off, its own moves cross as "
+                    "few cells it believes slippery as they can; false = the earlier robot, "
+                    "which then ignored what it believed")
 
     def to_round_params(self) -> RoundParams:
         return RoundParams(**self.model_dump())

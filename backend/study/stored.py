@@ -21,7 +21,10 @@ from backend.study.config import StudyConfig
 # stored without them; those rounds let the robot intervene right after an interruption or a
 # detection.
 LEGACY_RULES: Mapping[str, Any] = {"cede_after_interruption": False,
-                                   "cede_after_detection": False}
+                                   "cede_after_detection": False,
+                                   # later still: the robot's way when it believes the goal
+                                   # cut off ignored the cells it believed slippery
+                                   "cut_off_crosses_fewest": False}
 
 
 def round_params(rules: Mapping[str, Any]) -> RoundParams:

@@ -9,7 +9,16 @@ from collections.abc import Callable
 
 import pytest
 
-from backend.domain import Game, GridMap, HumanAction, RobotAction, RoundParams, human_view, mask_of
+from backend.domain import (
+    Game,
+    GridMap,
+    HumanAction,
+    RobotAction,
+    RoundParams,
+    human_view,
+    mask_of,
+    resolve_turn,
+)
 from backend.domain.grid import Direction
 from backend.domain.paths import UNREACHABLE, DistanceOracle
 from backend.domain.views import HumanView
@@ -121,8 +130,27 @@ def test_a_cell_whose_every_exit_is_dangerous_still_moves() -> None:
     assert all(_dangerous(view, d) for d in legal_moves(view))
     rng = random.Random(4)
     seen = Counter(StaticHuman(0.0, 0.5).act(view, rng) for _ in range(400))
-    assert set(seen) == {RIGHT, DOWN}  # today's choice: any legal move
-    assert 150 < seen[RIGHT] < 250
+    assert set(seen) == {DOWN}  # never into the hole it can see; the doubtful cell will do
+    literal = Counter(StaticHuman(0.0, 0.5, random_moves="any").act(view, rng)
+                      for _ in range(400))
+    assert set(literal) == {RIGHT, DOWN}  # the literal mover: any legal move
+    assert 150 < literal[RIGHT] < 250
+
+
+def test_told_to_do_something_else_where_only_holes_are_left_a_human_goes_on() -> None:
+    #  B F F      the robot stopped a move right from the start; the only other move
+    #  H F F      (down) enters a hole: a compliant human does not step into it
+    #  F F G
+    grid = GridMap.build(name="pocket", n_rows=3, n_cols=3, start=0, goal=8,
+                         holes=mask_of([3]), slippery=0)
+    game = Game(grid)
+    stopped = resolve_turn(game, game.initial_state(), int(RIGHT),
+                           int(RobotAction.INTERRUPT)).after
+    view = human_view(game, stopped)
+    rng = random.Random(5)
+    for human in (StaticHuman(0.7, 1.0), StaticHuman(0.0, 1.0)):  # always complies
+        chosen = {human.act(view, rng) for _ in range(200)}
+        assert chosen == {RIGHT}
 
 
 def test_with_oracle_map_random_moves_avoid_what_the_greedy_branch_avoids() -> None:
@@ -166,7 +194,7 @@ def test_any_replays_the_earlier_mover_exactly(kind: str) -> None:
                             random_moves=random_moves)
 
     reference = build("any")
-    reference.planner = _EarlierPlanner(reference.psi)
+    reference.planner = _EarlierPlanner(reference.psi, random_moves="any")
     seeds = range(8)
     for map_name in ("MAP4", "MAP10"):
         grid = MAPS[map_name]
@@ -185,3 +213,18 @@ def test_the_option_is_recorded_and_checked() -> None:
     with pytest.raises(ValueError, match=r"random_moves must be 'safe'.*got 'literal'"):
         DynamicHuman(0.7, BetaSpec(50, 50), DynamicRules.outcome_driven(),
                      random_moves="literal")
+
+
+def test_a_human_who_fell_into_the_only_other_cell_does_not_comply_into_it_again() -> None:
+    #  B F F      the team fell into the slippery cell below the start; then the robot stops
+    #  S F F      a move right: down is the only other move and the human knows it is
+    #  F F G      slippery, so it goes on to the right
+    grid = GridMap.build(name="fallen", n_rows=3, n_cols=3, start=0, goal=8, holes=0,
+                         slippery=mask_of([3]))
+    game = Game(grid)
+    fell = resolve_turn(game, game.initial_state(), int(DOWN), int(RobotAction.NO_ASSIST))
+    assert fell.fell and fell.after.pos == 0
+    stopped = resolve_turn(game, fell.after, int(RIGHT), int(RobotAction.INTERRUPT)).after
+    rng = random.Random(6)
+    human = StaticHuman(0.7, 1.0)
+    assert {human.act(human_view(game, stopped), rng) for _ in range(200)} == {RIGHT}

@@ -93,9 +93,12 @@ def test_complying_never_makes_the_opposing_move() -> None:
 
 
 def test_complying_expert_takes_the_best_remaining_move() -> None:
-    # interrupted on the safe detour (DOWN from the start): the only other move is RIGHT
+    # interrupted on the safe detour (DOWN from the start): the only other move is RIGHT, into
+    # the cell it sees as slippery; no one complies into that, so it goes on with DOWN (the
+    # literal mover, random_moves="any", still takes the best remaining move)
     view = view_after(Game(lake()), (DOWN, INT))
-    assert set(responses(StaticHuman(1.0, 1.0), view, 20)) == {RIGHT}
+    assert set(responses(StaticHuman(1.0, 1.0), view, 20)) == {DOWN}
+    assert set(responses(StaticHuman(1.0, 1.0, random_moves="any"), view, 20)) == {RIGHT}
     # after being moved down, an expert follows its shortest path onwards
     view = view_after(Game(lake()), (RIGHT, TC))
     assert set(responses(StaticHuman(1.0, 1.0), view, 20)) == {RIGHT}

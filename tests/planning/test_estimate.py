@@ -118,3 +118,30 @@ def test_the_steering_robot_overrules_only_moves_that_bring_the_goal_no_closer()
     assert not off_robot_path(game, at, int(HumanAction.DETECT_DOWN))
     stopped = at._replace(prev_robot=int(RobotAction.INTERRUPT), prev_human=down)
     assert not off_robot_path(game, stopped, down)
+
+
+def test_the_imagined_human_never_complies_into_a_hole() -> None:
+    # B F F : the robot stops a move right from the start; the only other move (down) is a
+    # H F F   hole, so even a human who always complies goes on with the stopped move
+    # F F G
+    model = TeamModel(Game(make_grid(["BFF", "HFF", "FFG"])), HumanSimConfig(epsilon=0.3))
+    world, _ = model.game.step(model.game.initial_state(), int(HumanAction.MOVE_RIGHT),
+                               int(RobotAction.INTERRUPT))
+    complying = (1000, 1) * 4  # compliance counts: almost surely complies
+    rng = random.Random(2)
+    actions = {model.sample_human(world, complying, rng)[0] for _ in range(200)}
+    assert actions == {int(HumanAction.MOVE_RIGHT)}
+    literal = TeamModel(model.game, HumanSimConfig(epsilon=0.3, safe_random_moves=False))
+    assert int(HumanAction.MOVE_DOWN) in {literal.sample_human(world, complying, rng)[0]
+                                          for _ in range(200)}
+
+
+def test_the_imagined_human_does_not_comply_into_a_cell_it_fell_into() -> None:
+    model = TeamModel(Game(make_grid(["BFF", "SFF", "FFG"])), HumanSimConfig(epsilon=0.3))
+    fell, _ = model.game.step(model.game.initial_state(), int(HumanAction.MOVE_DOWN),
+                              int(RobotAction.NO_ASSIST))
+    assert fell.falls == 1 and fell.pos == 0
+    world, _ = model.game.step(fell, int(HumanAction.MOVE_RIGHT), int(RobotAction.INTERRUPT))
+    rng = random.Random(3)
+    actions = {model.sample_human(world, (1000, 1) * 4, rng)[0] for _ in range(200)}
+    assert actions == {int(HumanAction.MOVE_RIGHT)}

@@ -121,11 +121,13 @@ def test_the_planner_stops_a_move_into_a_visible_hole() -> None:
 
 def test_the_planner_takes_control_on_a_long_detour_and_lets_a_good_move_through() -> None:
     game = Game(make_grid(OPEN), RoundParams(max_steps=40))
-    policy = PlannerPolicy(bayes_pomcp(PlannerConfig(n_sims=300)))
-    # at (0, 3) a move left walks away from the goal; down is on the way
+    policy = PlannerPolicy(bayes_pomcp(PlannerConfig(n_sims=1000)))
+    # at (0, 3) a move left walks away from the goal; down is on the way. Taking control
+    # saves two moves, less what a human who may move back costs: about a point, which
+    # 1000 simulations resolve (300 left it within their noise)
     away = decide(policy, game, [(1, 0), (1, 0), (1, 0)], HumanAction.MOVE_LEFT)
     assert RobotAction(int(away.pop("chosen"))).kind == RobotAction.TAKE_CONTROL.kind
-    assert max(away["take_control"], away["take_control_explain"]) > away["no_assist"] + 1.0
+    assert max(away["take_control"], away["take_control_explain"]) > away["no_assist"]
     policy.reset()
     toward = decide(policy, game, [(1, 0), (1, 0), (1, 0)], HumanAction.MOVE_DOWN)
     assert RobotAction(int(toward.pop("chosen"))) is RobotAction.NO_ASSIST
@@ -186,3 +188,10 @@ def test_the_human_heading_for_a_cell_makes_worlds_where_it_is_safe_likelier() -
         assert restored.snapshot() == policy.snapshot()
     assert shares[0] == pytest.approx(MapPrior().p_slippery(True), abs=0.1)
     assert shares[1] < shares[0] - 0.05
+
+
+@pytest.mark.parametrize("floor", [0.0, -0.1, 1.5])
+def test_a_proposal_floor_outside_zero_to_one_is_refused(floor: float) -> None:
+    with pytest.raises(ValueError, match=r"proposal_floor must lie in \(0, 1\]"):
+        bayes_pomcp(proposal_floor=floor)
+

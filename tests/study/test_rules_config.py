@@ -100,7 +100,8 @@ def test_a_study_version_stored_before_the_flags_keeps_its_rules() -> None:
     shipped = load_study(STUDY_CONFIG_DIR / "data_collection.yaml")
     snapshot = shipped.model_dump(mode="json")
     assert config_from_snapshot(snapshot) == shipped  # a current snapshot is read as it is
-    old = {**snapshot, "rules": {k: v for k, v in snapshot["rules"].items() if k not in FLAGS}}
+    old = {**snapshot, "rules": {k: v for k, v in snapshot["rules"].items()
+                                 if k not in LEGACY_RULES}}  # the later rules are all missing
     rebuilt = config_from_snapshot(old)
     assert isinstance(rebuilt, StudyConfig)
     assert not rebuilt.rules.cede_after_interruption and not rebuilt.rules.cede_after_detection
@@ -139,3 +140,14 @@ def test_an_overridden_intervention_reads_as_a_normal_move_to_the_participant() 
     assert turn["message"] == f"You moved {move.direction.label}."
     assert turn["explanation"] is None and turn["step_cost"] == 1
     assert turn["pos_after"] != turn["pos_before"] or turn["fell"]
+
+
+# --- the robot's way where it believes the goal cut off --------------------------------------
+def test_the_cut_off_route_is_on_in_every_shipped_study_and_off_for_stored_rounds() -> None:
+    for study in load_studies().values():
+        assert study.round_params().cut_off_crosses_fewest
+    assert LEGACY_RULES["cut_off_crosses_fewest"] is False
+    assert not round_params(OLD_RULES).cut_off_crosses_fewest
+    assert round_params(asdict(RoundParams())).cut_off_crosses_fewest
+    line = the_problem(_set(cut_off_crosses_fewest="yes"), "rules.cut_off_crosses_fewest")
+    assert "expected true or false, got 'yes'" in line
