@@ -27,6 +27,14 @@ COMMANDS: dict[str, Command] = {
         "check study files and instruments without starting the server",
         "python -m backend validate-config study_config/evaluation.yaml",
         "backend.__main__:validate_main"),
+    "capacity": Command(
+        "measure the robots' decisions and state how many participants can play at once",
+        "python -m backend capacity --study evaluation",
+        "backend.__main__:capacity_main"),
+    "decision-worker": Command(
+        "compute robot decisions for servers with STUDY_DECISION_ENGINE=celery",
+        "python -m backend decision-worker --concurrency 2",
+        "backend.__main__:decision_worker_main"),
     "export": Command("write a study's data as tidy CSV files with a codebook",
                       "python -m backend export --study evaluation --out data/",
                       "backend.export:main"),
@@ -149,6 +157,9 @@ def validate_main(argv: Sequence[str]) -> int:
     parser = _sub_parser("validate-config")
     parser.add_argument("paths", nargs="*", type=Path,
                         help="study files or folders (default: the configured study folder)")
+    parser.add_argument("--capacity", action=argparse.BooleanOptionalAction, default=True,
+                        help="also time each study's robots and state how many participants "
+                             "can play at once (default on; a few seconds a study)")
     args = parser.parse_args(argv)
     from backend.settings import Settings
     from backend.study.config import load_studies, load_study
@@ -170,7 +181,78 @@ def validate_main(argv: Sequence[str]) -> int:
         for slug, study in sorted(studies.items()):
             print(f"ok  {slug}: {len(study.conditions)} conditions, "
                   f"{study.main_round_count} main rounds (version {study.content_hash[:12]})")
+            if args.capacity:
+                print("    " + _capacity_line(study, Settings().planner_workers))
     return 1 if failed else 0
+
+
+def _capacity_line(study: object, workers: int) -> str:
+    from backend.study.capacity import stated_capacity
+    from backend.study.config import StudyConfig
+
+    assert isinstance(study, StudyConfig)
+    report = stated_capacity(study, workers=workers)
+    return (f"capacity: {report.participants} participants at once on {report.workers} "
+            f"decision worker(s) within {report.deadline_s:.2f} s "
+            f"(slowest condition {report.slowest.condition}: "
+            f"{report.slowest.mean_ms:.1f} ms a decision, p95 {report.slowest.p95_ms:.1f} ms)")
+
+
+def decision_worker_main(argv: Sequence[str]) -> int:
+    parser = _sub_parser("decision-worker")
+    parser.add_argument("--concurrency", type=int, default=None, metavar="N",
+                        help="decision processes (default: one per core)")
+    parser.add_argument("--broker", default=None, metavar="URL",
+                        help="the broker (default: STUDY_CELERY_BROKER_URL)")
+    args = parser.parse_args(argv)
+    import os
+
+    from backend.settings import Settings
+    from backend.study.celery_engine import worker_main
+
+    settings = Settings()
+    concurrency = args.concurrency or os.cpu_count() or 1
+    if concurrency < 1:
+        parser.error(f"--concurrency must be at least 1, got {concurrency}")
+    worker_main(args.broker or settings.celery_broker_url, settings.celery_result_url,
+                concurrency)
+    return 0
+
+
+def capacity_main(argv: Sequence[str]) -> int:
+    parser = _sub_parser("capacity")
+    parser.add_argument("--study", action="append", metavar="SLUG",
+                        help="a study of the configured folder (repeatable; default: all)")
+    parser.add_argument("--workers", type=int, default=None, metavar="N",
+                        help="decision workers to state it for (default: "
+                             "STUDY_PLANNER_WORKERS)")
+    parser.add_argument("--turns", type=int, default=40, metavar="N",
+                        help="decisions timed per condition (default: %(default)s)")
+    args = parser.parse_args(argv)
+    if args.turns < 5:
+        parser.error(f"--turns must be at least 5, got {args.turns}")
+    from backend.settings import Settings
+    from backend.study.capacity import stated_capacity
+    from backend.study.config import load_studies
+    from backend.study.errors import ConfigError
+
+    settings = Settings()
+    workers = settings.planner_workers if args.workers is None else args.workers
+    if workers < 1:
+        parser.error(f"--workers must be at least 1, got {workers}")
+    try:
+        studies = load_studies(settings.study_dir)
+    except ConfigError as error:
+        print(error.message, file=sys.stderr)
+        return 1
+    unknown = sorted(set(args.study or ()) - set(studies))
+    if unknown:
+        parser.error(f"no study {', '.join(map(repr, unknown))} in {settings.study_dir}; "
+                     f"the studies are {', '.join(sorted(studies))}")
+    for slug in args.study or sorted(studies):
+        for line in stated_capacity(studies[slug], workers=workers, turns=args.turns).lines():
+            print(line, flush=True)
+    return 0
 
 
 if __name__ == "__main__":

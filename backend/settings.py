@@ -37,6 +37,16 @@ class Settings(BaseSettings):
     # who answers when a decision worker dies, overruns or stays busy: no assistance, or the
     # heuristic robot (STUDY_DECISION_FALLBACK)
     decision_fallback: Literal["no_assist", "heuristic"] = "no_assist"
+    # time every study's robots at start-up (in a separate process) and state how many
+    # participants can play at once (backend/study/capacity.py); "off": no measurement, and
+    # only a study's fixed capacity.max_concurrent limits entry
+    capacity_calibration: Literal["startup", "off"] = "startup"
+    # where robot decisions run: "pool" (worker processes of this server, the default; no
+    # broker needed) or "celery" (tasks on the broker below, computed by
+    # `python -m backend decision-worker` processes on any machine: backend/study/celery_engine.py)
+    decision_engine: Literal["pool", "celery"] = "pool"
+    celery_broker_url: str = "redis://127.0.0.1:6379/0"
+    celery_result_url: str | None = None  # default: the broker (Redis)
     cookie_secure: bool = False
     cookie_name: str = "study_session"
     echo_sql: bool = False

@@ -9,9 +9,14 @@
 # against that instead.)
 #
 # Equal decision time: the paper made the run time of all policies identical. Every robot
-# answers after min_decision_time_s (the heuristic is padded up to it), and the planners
-# search for max_time_s with an n_sims far beyond what fits in that time, so the time bound
-# (not the simulation count) ends every search.
+# answers exactly min_decision_time_s after the move arrives: the answer is held (a timer,
+# no CPU) until then, whatever the policy. The planners search for n_sims simulations, the
+# budget at which the competence benchmark's quality peaks (docs/simulation-results.md,
+# "More search is not better with this model": 100 simulations beat 300 and 1000 on goal
+# rate and team reward), about 10 ms a decision; max_time_s only guards a slow machine.
+# A search that burned the whole second would serve one participant's move per core per
+# second and make everyone queue (issue 15); this one leaves the workers idle most of the
+# time, so `python -m backend capacity --study evaluation` states how many can play at once.
 slug: evaluation
 title: "Working with a robot helper (part 2)"
 description: >
@@ -72,8 +77,8 @@ conditions:
     policy: bayes_pomcp
     min_decision_time_s: 1.0
     planner: &planner
-      n_sims: 1000000
-      max_time_s: 1.0
+      n_sims: 100       # where quality peaks; more search is not a better robot here
+      max_time_s: 0.5   # a guard on a slow machine, below the 1 s answer time
       world_model: belief   # sampled worlds from the robot's belief about the map
       explain: true
   - id: adv_bayes_pomcp
@@ -81,6 +86,11 @@ conditions:
     policy: adv_bayes_pomcp
     min_decision_time_s: 1.0
     planner: *planner
+
+capacity:
+  think_time_s: 2.0      # a participant's mean pause between the robot's answer and the next move
+  max_concurrent: auto   # the figure the server measures at start-up
+  when_full: wait        # a newcomer beyond it waits on a holding page until a place frees
 
 rounds_per_condition: 2
 counterbalance: latin_square   # for 3 conditions the Williams design is all 6 orders

@@ -28,6 +28,7 @@ from backend.api.deps import DbSession
 from backend.api.pages import FRONTEND
 from backend.db import admin_repo
 from backend.study import admin as admin_service
+from backend.study import monitoring
 from backend.study.admin import SignedIn
 from backend.study.config import StudyConfig
 from backend.study.errors import LoginFailed, NotFound, TooManyLoginAttempts
@@ -141,10 +142,16 @@ def logout(request: Request, session: DbSession, admin: CsrfAdmin) -> Response:
 # --- the dashboard ------------------------------------------------------------------------------
 @router.get("/admin", response_class=HTMLResponse)
 def dashboard(request: Request, session: DbSession, admin: CurrentAdmin) -> Response:
-    studies = request.app.state.study.studies
+    state = request.app.state.study
+    studies = state.studies
     summaries = [admin_service.study_summary(session, studies[slug].config)
                  for slug in sorted(studies)]
-    return _render(request, "dashboard.html", {"admin": admin, "studies": summaries})
+    pool = state.pool.stats()
+    health = {slug: monitoring.decision_health(session, studies[slug].config,
+                                               capacity=state.capacity_of(slug), pool=pool)
+              for slug in studies}
+    return _render(request, "dashboard.html", {"admin": admin, "studies": summaries,
+                                               "health": health, "pool": pool})
 
 
 def _switch(request: Request, session: DbSession, admin: SignedIn, slug: str, *,

@@ -9,9 +9,14 @@ worker processes can serve the same database.
 from __future__ import annotations
 
 import asyncio
+import logging
+import multiprocessing
+import threading
 from collections.abc import AsyncIterator
+from concurrent.futures import ProcessPoolExecutor
 from contextlib import asynccontextmanager
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import anyio.to_thread
 from fastapi import FastAPI
@@ -27,10 +32,16 @@ from backend.map_library import load_maps
 from backend.settings import Settings
 from backend.study.accounts import dev_notice
 from backend.study.admin import AdminPolicy
+from backend.study.capacity import CapacityReport, stated_capacity
 from backend.study.config import load_studies
 from backend.study.decisions import DecisionPool
+
+if TYPE_CHECKING:
+    from backend.study.celery_engine import CeleryDecisions
 from backend.study.flow import StudyContext
 from backend.study.instruments import load_instruments
+
+log = logging.getLogger("backend.api")
 
 
 @dataclass
@@ -38,10 +49,21 @@ class AppState:
     settings: Settings
     sessions: sessionmaker[Session]
     studies: dict[str, StudyContext]
-    pool: DecisionPool
+    pool: DecisionPool | CeleryDecisions
     # older versions of a study, rebuilt from their database snapshot for participants who
     # entered before the config file changed
     versions: dict[int, StudyContext] = field(default_factory=dict)
+    # what start-up measured: how many participants of each study can play at once
+    capacity: dict[str, CapacityReport] = field(default_factory=dict)
+
+    def capacity_of(self, slug: str) -> int | None:
+        """The limit entry applies: the study's fixed ``max_concurrent``, else the measured
+        figure (None until the measurement is done, or with calibration off)."""
+        fixed = self.studies[slug].config.capacity.max_concurrent
+        if fixed != "auto":
+            return int(fixed)
+        report = self.capacity.get(slug)
+        return report.participants if report is not None else None
 
 
 def _register(sessions: sessionmaker[Session], settings: Settings) -> dict[str, StudyContext]:
@@ -64,6 +86,40 @@ def _register(sessions: sessionmaker[Session], settings: Settings) -> dict[str, 
     return contexts
 
 
+def decision_engine(settings: Settings) -> DecisionPool | CeleryDecisions:
+    """The worker pool of this server, or Celery workers reached through a broker."""
+    if settings.decision_engine == "celery":
+        from backend.study.celery_engine import CeleryDecisions
+
+        return CeleryDecisions(settings.celery_broker_url, result_url=settings.celery_result_url,
+                               grace_s=settings.decision_grace_s,
+                               fallback=settings.decision_fallback)
+    return DecisionPool(settings.planner_workers, grace_s=settings.decision_grace_s,
+                        queue_wait_s=settings.decision_queue_s,
+                        fallback=settings.decision_fallback)
+
+
+def calibrate(state: AppState) -> None:
+    """Measure every study's decisions in a process of its own (never in a decision worker,
+    whose deadlines would count the measurement against a participant's move) and store
+    what each can serve. Runs once, in the background, after start-up."""
+    # with Celery, the processes of every worker connected now: each was measured alike
+    # (they run the same code on like machines; a worker on a slower machine makes this an
+    # over-statement, which bench/load.py would show)
+    workers = max(state.pool.workers, 1)
+    context = multiprocessing.get_context("forkserver")
+    try:
+        with ProcessPoolExecutor(max_workers=1, mp_context=context) as executor:
+            for slug, ctx in sorted(state.studies.items()):
+                report = executor.submit(stated_capacity, ctx.config, workers=workers).result()
+                state.capacity[slug] = report
+                # printed, not logged (as the development notice): the experimenter starting
+                # the server should see what it can serve
+                print(f"capacity: {report.lines()[0]}", flush=True)
+    except Exception:  # a failed measurement leaves entry unlimited, as with calibration off
+        log.exception("capacity calibration failed")
+
+
 def create_app(settings: Settings | None = None, *, auto_migrate: bool = True) -> FastAPI:
     settings = settings or Settings()
     admin_policy = AdminPolicy.from_settings(settings)  # unsafe production settings stop here
@@ -73,16 +129,15 @@ def create_app(settings: Settings | None = None, *, auto_migrate: bool = True) -
     engine = make_engine(settings.database_url, echo=settings.echo_sql)
     sessions = session_factory(engine)
     state = AppState(settings=settings, sessions=sessions,
-                     studies=_register(sessions, settings),
-                     pool=DecisionPool(settings.planner_workers,
-                                       grace_s=settings.decision_grace_s,
-                                       queue_wait_s=settings.decision_queue_s,
-                                       fallback=settings.decision_fallback))
+                     studies=_register(sessions, settings), pool=decision_engine(settings))
 
     @asynccontextmanager
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:
         anyio.to_thread.current_default_thread_limiter().total_tokens = settings.web_threads
         await asyncio.to_thread(state.pool.start)
+        if settings.capacity_calibration == "startup":
+            threading.Thread(target=calibrate, args=(state,), name="capacity",
+                             daemon=True).start()
         notice = dev_notice(settings)
         if notice:  # printed, not logged: `make run` shows it whatever the log level
             print(notice, flush=True)
@@ -115,6 +170,9 @@ def create_app(settings: Settings | None = None, *, auto_migrate: bool = True) -
 
     @app.get("/health", tags=["meta"])
     def health() -> dict[str, object]:
-        return {"status": "ok", "studies": sorted(state.studies)}
+        """Liveness, the studies served and how many participants of each can play at once
+        (null until start-up has measured it)."""
+        return {"status": "ok", "studies": sorted(state.studies),
+                "capacity": {slug: state.capacity_of(slug) for slug in sorted(state.studies)}}
 
     return app

@@ -22,6 +22,7 @@ from backend.study.errors import (
     InvalidRequest,
     LoginFailed,
     NotFound,
+    StudyBusy,
     StudyClosed,
     StudyError,
     TooManyLoginAttempts,
@@ -37,6 +38,7 @@ STATUS: tuple[tuple[type[StudyError], int], ...] = (
     (NotFound, 404),
     (Conflict, 409),
     (Forbidden, 403),
+    (StudyBusy, 503),
     (StudyClosed, 403),
     (ConfigError, 400),
 )
@@ -79,8 +81,10 @@ def status_for(error: StudyError) -> int:
 def install(app: FastAPI) -> None:
     @app.exception_handler(StudyError)
     async def study_error(_: Request, error: StudyError) -> JSONResponse:
+        headers = ({"Retry-After": str(error.detail.get("retry_after_s", RETRY_AFTER_S))}
+                   if isinstance(error, StudyBusy) and isinstance(error.detail, dict) else None)
         return JSONResponse(error_body(error.code, str(error), error.detail),
-                            status_code=status_for(error))
+                            status_code=status_for(error), headers=headers)
 
     @app.exception_handler(RequestValidationError)
     async def bad_request(_: Request, error: RequestValidationError) -> JSONResponse:

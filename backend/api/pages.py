@@ -17,7 +17,8 @@ from backend.api.errors import status_for
 from backend.db import repo
 from backend.db.models import Participant
 from backend.study import flow
-from backend.study.errors import StudyError
+from backend.study.config import StudyConfig
+from backend.study.errors import StudyBusy, StudyError
 
 FRONTEND = Path(__file__).resolve().parent.parent.parent / "frontend"
 templates = Jinja2Templates(directory=FRONTEND / "templates")
@@ -81,8 +82,12 @@ def _enter(slug: str, request: Request, params: dict[str, str]) -> Response:
     with state.sessions() as session:
         try:
             _, token = flow.enter(session, ctx, params,
-                                  user_agent=request.headers.get("user-agent"))
+                                  user_agent=request.headers.get("user-agent"),
+                                  capacity=state.capacity_of(slug))
             session.commit()
+        except StudyBusy as error:
+            session.rollback()
+            return _holding(request, ctx.config, params, error)
         except StudyError as error:
             session.rollback()
             return _error(request, "You cannot start this study", str(error),
@@ -90,6 +95,16 @@ def _enter(slug: str, request: Request, params: dict[str, str]) -> Response:
     response = RedirectResponse("/play", status_code=303)
     set_session_cookie(request, response, token)
     return response
+
+
+def _holding(request: Request, config: StudyConfig, params: dict[str, str],
+             error: StudyBusy) -> HTMLResponse:
+    """The study is as full as its robots can serve on time: a page that tries again by
+    itself (with the same recruitment parameters) until a place frees."""
+    retry = int(error.detail.get("retry_after_s", 15)) if isinstance(error.detail, dict) else 15
+    return templates.TemplateResponse(request, "holding.html", {
+        "study": config, "params": params, "retry_after_s": retry},
+        status_code=503, headers={"Retry-After": str(retry)})
 
 
 @router.get("/resume/{token}", name="resume")

@@ -56,7 +56,8 @@ async def enter(slug: str, body: schemas.EntryRequest, request: Request,
     def work(session: Session) -> schemas.EntryResponse:
         participant, token = flow.enter(session, ctx, body.recruitment,
                                         user_agent=request.headers.get("user-agent"),
-                                        is_bot=body.bot)
+                                        is_bot=body.bot,
+                                        capacity=_state(request).capacity_of(slug))
         session.commit()  # assignment is serialised: end its write turn before the page
         set_session_cookie(request, response, token)
         return schemas.EntryResponse(token=token, participant_code=participant.code,

@@ -84,6 +84,7 @@ class BotResult:
     rounds: list[RoundRecord] = field(default_factory=list)
     condition_ids: dict[str, str] = field(default_factory=dict)  # label -> id (ranking page)
     failure: Failure | None = None
+    entry_wait_s: float = 0.0  # time spent on the holding page (the study was full for now)
 
 
 class Api:
@@ -126,12 +127,23 @@ class Api:
                     raise BotFailed(f"network {type(exc).__name__}",
                                     f"{method} {path}: {exc or 'no answer'}") from None
                 continue
-            if response.status_code >= 500 and not last:
+            if response.status_code >= 500 and not last and not _told_to_wait(response):
                 continue
             if self.on_request is not None:
                 self.on_request(RequestTiming(method, path, body, response.status_code,
                                               time.perf_counter() - sent, attempt))
             return _json_of(response, method, path, retried=attempt > 1)
+
+
+def _told_to_wait(response: httpx.Response) -> bool:
+    """A 503 that is the study's holding page (every place taken), not a failure: the caller
+    waits as long as the server asks, as a participant's holding page does."""
+    if response.status_code != 503:
+        return False
+    try:
+        return bool(response.json().get("error") == "study_busy")
+    except (ValueError, AttributeError):
+        return False
 
 
 def _json_of(response: httpx.Response, method: str, path: str, *, retried: bool) -> Json:
@@ -185,11 +197,28 @@ class BotParticipant:
         return self.result
 
     # --- pages ---------------------------------------------------------------------------
+    def _enter(self, api: Api, recruitment: dict[str, str]) -> Json:
+        """Join the study, waiting on the holding page (as long as the server asks each
+        time, as a participant's page does) while every place is taken."""
+        waited_from = time.monotonic()
+        while True:
+            try:
+                entry = api.call("POST", f"/api/v1/studies/{self.study}/participants",
+                                 {"recruitment": recruitment, "bot": True})
+            except ApiError as error:
+                if error.code != "study_busy":
+                    raise
+                self._check_stop()
+                detail = error.detail if isinstance(error.detail, dict) else {}
+                api.sleep(float(detail.get("retry_after_s", 15)))
+                self.result.entry_wait_s = time.monotonic() - waited_from
+                continue
+            return entry
+
     def _walk(self, api: Api) -> None:
         recruitment = dict.fromkeys(RECRUITMENT_PARAMS, self.bot_id)
         recruitment["STUDY_ID"] = "bots"
-        entry = api.call("POST", f"/api/v1/studies/{self.study}/participants",
-                         {"recruitment": recruitment, "bot": True})
+        entry = self._enter(api, recruitment)
         api.sign_in(str(entry["token"]))
         self.result.participant_code = str(entry["participant_code"])
         page: Json = entry["page"]

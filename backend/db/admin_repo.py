@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from datetime import datetime
 
 from sqlalchemy import case, delete, func, or_, select
+from sqlalchemy.engine import Row
 from sqlalchemy.orm import Session
 
 from backend.db.models import (
@@ -179,3 +180,14 @@ def steps_of_rounds(session: Session, round_ids: Sequence[int]) -> Sequence[Step
 def rounds_of(session: Session, participant_id: int) -> Sequence[Round]:
     return session.scalars(select(Round).where(Round.participant_id == participant_id)
                            .order_by(Round.index)).all()
+
+
+def decision_times(session: Session, study_slug: str, since: datetime
+                   ) -> Sequence[Row[tuple[str, datetime, datetime, str | None]]]:
+    """Each turn answered since ``since``: its condition, when the move arrived, when the
+    answer was written, and the fallback's reason (None: the condition's own robot)."""
+    return session.execute(
+        select(Round.condition_id, Step.received_at, Step.decided_at, Step.fallback)
+        .join(Round, Step.round_id == Round.id)
+        .join(Participant, Round.participant_id == Participant.id)
+        .where(Participant.study_slug == study_slug, Step.decided_at >= since)).all()

@@ -84,12 +84,17 @@ def participant_rows(session: Session, slug: str, *, include_bots: bool,
 
 def round_rows(session: Session, slug: str, *, include_bots: bool,
                include_pilots: bool) -> Iterator[Row[Any]]:
+    # turns a safe fallback answered instead of the condition's robot (a worker timed out,
+    # died, or every worker was busy): a round with many is not the manipulation it claims
+    fallbacks = (select(func.count()).select_from(Step)
+                 .where(Step.round_id == Round.id, Step.fallback.is_not(None))
+                 .correlate(Round).scalar_subquery().label("fallbacks"))
     return _stream(session, select(
         Round.id, Participant.public_id, Participant.study_id, Round.index, Round.kind,
         Round.main_index, Round.condition_id, Round.policy, Round.style, Round.map_name,
         Round.seed, Round.status, Round.reached_goal, Round.steps_used, Round.falls,
         Round.detections, Round.interventions, Round.score, Round.started_at,
-        Round.finished_at)
+        Round.finished_at, fallbacks)
         .join(Participant, Round.participant_id == Participant.id)
         .where(*_in_export(slug, include_bots, include_pilots))
         .order_by(Round.id))

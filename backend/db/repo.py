@@ -62,6 +62,13 @@ def count_participants(session: Session, study_slug: str) -> int:
         Participant.status.in_((*ACTIVE_STATUSES, "completed")))) or 0)
 
 
+def count_playing(session: Session, study_slug: str, since: datetime) -> int:
+    """Participants in the study now: started and not finished, seen since ``since``."""
+    return int(session.scalar(select(func.count()).select_from(Participant).where(
+        Participant.study_slug == study_slug, Participant.status.in_(ACTIVE_STATUSES),
+        Participant.last_seen_at >= since)) or 0)
+
+
 def external_id_taken(session: Session, study_slug: str, external_id: str) -> bool:
     return session.scalar(select(Participant.id).where(
         Participant.study_slug == study_slug, Participant.external_id == external_id)

@@ -108,10 +108,13 @@ class KnowledgePlanner:
         self, view: HumanView, rng: random.Random, exclude: Direction | None = None
     ) -> Direction:
         """A shortest-path move on the human's knowledge (random among ties). When its
-        knowledge leaves no path it avoids only holes; if even that fails, any allowed move.
-        With ``random_moves="safe"`` it never enters a hole while another move exists, even
-        the excluded one: told to do something else where every other move is a hole, a
-        person goes on with what they proposed rather than into the hole."""
+        knowledge leaves no path, with ``random_moves="safe"`` it avoids holes and the cells
+        it knows are slippery (it fell in or sensed them) and crosses as few of the cells it
+        only believes slippery as it can (``random_moves="any"``, the earlier mover: it
+        avoids only holes, and walks into a cell it fell into again and again); if even that
+        fails, any allowed move. With safe moves it also never enters a hole while another
+        move exists, even the excluded one: told to do something else where every other move
+        is a hole, a person goes on with what they proposed rather than into the hole."""
         if self._goes_on(view, exclude):
             assert exclude is not None
             return exclude
@@ -120,8 +123,14 @@ class KnowledgePlanner:
             options = _out_of_holes(view, options)
         oracle = self.oracle(view.layout)
         row = view.layout.step_table[view.pos]
-        for blocked in (self.blocked(view), view.layout.holes):
-            dist = oracle.distances(blocked)
+        own = self.blocked(view)
+        holes = view.layout.holes
+        if self.random_moves == "safe":
+            known = holes | (view.revealed & own)
+            cut_off = oracle.distances_crossing_fewest(known, own & ~known)
+        else:
+            cut_off = oracle.distances(holes)
+        for dist in (oracle.distances(own), cut_off):
             best = min(dist[row[d]] for d in options)
             if best < UNREACHABLE:
                 tied = [d for d in options if dist[row[d]] == best]

@@ -121,6 +121,8 @@ FILES: dict[str, tuple[Column, ...]] = {
         _i("falls", "falls into holes"),
         _i("detections", "sensor uses"),
         _i("interventions", "turns in which the robot intervened"),
+        _i("fallbacks", "turns a safe fallback answered instead of the condition's robot "
+                        "(steps.fallback says why); such rounds did not get the manipulation"),
         _n("score", "team reward of the finished round: max_steps plus the steps' rewards",
            "points"),
         _t("started_at", "round started"),

@@ -30,6 +30,7 @@ from pydantic import (
     Tag,
     ValidationError,
     ValidationInfo,
+    field_validator,
     model_validator,
 )
 
@@ -245,6 +246,32 @@ class MapsConfig(_Frozen):
     allow_reuse: bool = False
 
 
+class CapacityConfig(_Frozen):
+    """How many participants may play at once, and what happens to the next one.
+
+    ``max_concurrent: auto`` takes the figure the server measured at start-up
+    (``backend/study/capacity.py``); a number sets it by hand. Beyond it a newcomer waits on
+    a holding page that lets them in when a place frees (``when_full: wait``) or is turned
+    away with a "full for now" page (``refuse``), instead of every robot answering late."""
+
+    think_time_s: float = Field(default=2.0, ge=0.2, le=60, allow_inf_nan=False,
+                                description="a participant's mean pause between the robot's "
+                                            "answer and their next move")
+    max_concurrent: Literal["auto"] | int = "auto"
+    when_full: Literal["wait", "refuse"] = "wait"
+    # a participant who made no request for this long no longer counts as playing
+    active_window_s: int = Field(default=120, ge=10, le=3600)
+
+    @field_validator("max_concurrent", mode="before")
+    @classmethod
+    def _auto_or_count(cls, value: Any) -> Any:
+        if value == "auto" or (isinstance(value, int) and not isinstance(value, bool)
+                               and 1 <= value <= 100_000):
+            return value
+        raise ValueError(f"expected auto or a number of participants from 1 to 100000, "
+                         f"got {value!r}")
+
+
 class QuestionnairesConfig(_Frozen):
     pre_study: tuple[Name, ...] = ()
     post_round: tuple[Name, ...] = ()
@@ -272,6 +299,7 @@ class StudyConfig(_Frozen):
     demo: WarmupRound | None = None
     practice: tuple[WarmupRound, ...] = ()
     questionnaires: QuestionnairesConfig = Field(default_factory=QuestionnairesConfig)
+    capacity: CapacityConfig = Field(default_factory=CapacityConfig)
 
     @model_validator(mode="after")
     def _cross_field_rules(self, info: ValidationInfo) -> Self:

@@ -208,6 +208,14 @@ class DecisionPool:
         self._lock = threading.RLock()
         self._waiters: ThreadPoolExecutor | None = None
         self._in_pool = 0  # decisions submitted and not yet answered
+        self._queued = 0  # decisions waiting for a place in the pool
+        self.fallbacks = 0  # answered by the safe fallback since start-up
+
+    def stats(self) -> dict[str, int]:
+        """The live queue, for the dashboard: decisions being computed or waiting beside a
+        busy worker, decisions waiting for a place, and fallbacks since start-up."""
+        return {"workers": self.workers, "in_pool": self._in_pool, "queued": self._queued,
+                "fallbacks": self.fallbacks}
 
     def _executor(self) -> ProcessPoolExecutor:
         with self._lock:
@@ -231,7 +239,15 @@ class DecisionPool:
         start = time.perf_counter()
         if self.workers == 0:
             return compute_decision(request)
-        if not self._slots.acquire(timeout=self.queue_wait_s):
+        with self._lock:
+            self._queued += 1
+        try:
+            placed = self._slots.acquire(timeout=self.queue_wait_s)
+        finally:
+            with self._lock:
+                self._queued -= 1
+        if not placed:
+            self.fallbacks += 1
             return fallback_decision(request, f"every decision worker was busy for "
                                               f"{self.queue_wait_s:.1f} s",
                                      time.perf_counter() - start, self.fallback)
@@ -273,6 +289,7 @@ class DecisionPool:
         finally:
             with self._lock:
                 self._in_pool -= 1
+        self.fallbacks += 1
         return fallback_decision(request, reason, time.perf_counter() - start, self.fallback)
 
     def _restart(self, broken: ProcessPoolExecutor) -> None:

@@ -10,6 +10,8 @@ StudyError              base: ``code`` (machine-readable, snake_case) and ``deta
 │   ├── LoginFailed           an experimenter's username or password was wrong
 │   └── TooManyLoginAttempts  too many wrong passwords recently (the web layer answers 429)
 ├── StudyClosed         the study does not accept participants now (closed or full)
+│   └── StudyBusy       every place the robots can serve on time is taken: wait and retry
+│                       (``detail`` carries ``retry_after_s``; the web layer answers 503)
 └── InvalidRequest      the request itself is malformed
 
 Each is a distinct class so the web layer can map them to HTTP statuses one to one; the
@@ -74,6 +76,13 @@ class StudyClosed(StudyError):
     """The study is not accepting participants."""
 
     default_code = "study_closed"
+
+
+class StudyBusy(StudyClosed):
+    """As many participants are playing as the decision workers can answer on time; the
+    newcomer waits and retries (``detail["retry_after_s"]``)."""
+
+    default_code = "study_busy"
 
 
 class InvalidRequest(StudyError):

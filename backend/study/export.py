@@ -137,7 +137,8 @@ def _rounds(session: Session, ex: _Export) -> Rows:
             "condition_label": ex.label(r.study_id, r.condition_id), "policy": r.policy,
             "style": r.style, "map_name": r.map_name, "seed": r.seed, "status": r.status,
             "reached_goal": r.reached_goal, "steps_used": r.steps_used, "falls": r.falls,
-            "detections": r.detections, "interventions": r.interventions, "score": r.score,
+            "detections": r.detections, "interventions": r.interventions,
+            "fallbacks": r.fallbacks, "score": r.score,
             "started_at": as_utc(r.started_at), "finished_at": as_utc(r.finished_at),
             "duration_s": _seconds(r.started_at, r.finished_at),
         }

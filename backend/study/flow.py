@@ -28,7 +28,14 @@ from backend.study.admin import recruitment as admin_switches
 from backend.study.config import StudyConfig
 from backend.study.counterbalance import condition_orders, map_order, order_for
 from backend.study.decisions import DecisionResult
-from backend.study.errors import Conflict, Forbidden, InvalidRequest, NotFound, StudyClosed
+from backend.study.errors import (
+    Conflict,
+    Forbidden,
+    InvalidRequest,
+    NotFound,
+    StudyBusy,
+    StudyClosed,
+)
 from backend.study.instruments import Instrument, validate_answers, validate_ranking
 from backend.study.plan import Page, build_plan, progress
 
@@ -56,8 +63,11 @@ def _now() -> datetime:
 
 # --- entry ----------------------------------------------------------------------------------
 def enter(session: Session, ctx: StudyContext, params: Mapping[str, str], *,
-          user_agent: str | None, is_bot: bool = False) -> tuple[Participant, str]:
-    """Create a participant in the least-filled counterbalance cell; returns it and its token."""
+          user_agent: str | None, is_bot: bool = False,
+          capacity: int | None = None) -> tuple[Participant, str]:
+    """Create a participant in the least-filled counterbalance cell; returns it and its token.
+    ``capacity`` (how many may play at once; None: no limit known) turns a newcomer beyond it
+    away for now, as the study's ``capacity.when_full`` says."""
     config = ctx.config
     # the experimenter's switches on the admin site win over the config file's open/pilot
     switches = admin_switches(session, config.slug, config_open=config.open,
@@ -74,6 +84,7 @@ def enter(session: Session, ctx: StudyContext, params: Mapping[str, str], *,
     if (config.max_participants is not None
             and repo.count_participants(session, config.slug) >= config.max_participants):
         raise StudyClosed("this study is full", code="study_full")
+    _check_room(session, config, capacity)
     cells = condition_orders(config.counterbalance, [c.id for c in config.conditions])
     since = _now() - timedelta(minutes=config.active_cutoff_minutes)
     repo.time_out_idle(session, config.slug, since, _now())
@@ -93,6 +104,23 @@ def enter(session: Session, ctx: StudyContext, params: Mapping[str, str], *,
     session.add(participant)
     session.flush()
     return participant, token
+
+
+BUSY_RETRY_S = 15
+
+
+def _check_room(session: Session, config: StudyConfig, capacity: int | None) -> None:
+    if capacity is None:
+        return
+    since = _now() - timedelta(seconds=config.capacity.active_window_s)
+    if repo.count_playing(session, config.slug, since) < capacity:
+        return
+    if config.capacity.when_full == "refuse":
+        raise StudyClosed("this study is full for now; please try again later",
+                          code="study_full_for_now", detail={"capacity": capacity})
+    raise StudyBusy("every place in this study is taken right now; you will be let in as "
+                    "soon as one frees up", detail={"retry_after_s": BUSY_RETRY_S,
+                                                    "capacity": capacity})
 
 
 def _recruitment(config: StudyConfig, params: Mapping[str, str]) -> dict[str, str]:

@@ -113,7 +113,7 @@ def test_the_image_starts_the_production_server(dockerfile: list[tuple[str, str]
 def test_compose_has_the_app_the_database_and_a_one_shot_migration(
         compose: dict[str, Any]) -> None:
     services = compose["services"]
-    assert set(services) == {"app", "db", "migrate"}
+    assert set(services) == {"app", "db", "migrate", "redis", "decisions"}
     db = services["db"]
     assert db["image"].startswith("postgres:")
     assert db["healthcheck"]["test"][:2] == ["CMD", "pg_isready"]
@@ -132,7 +132,8 @@ def test_the_app_waits_for_the_migration_and_a_healthy_database(
         compose: dict[str, Any]) -> None:
     app = compose["services"]["app"]
     assert app["depends_on"] == {"db": {"condition": "service_healthy"},
-                                 "migrate": {"condition": "service_completed_successfully"}}
+                                 "migrate": {"condition": "service_completed_successfully"},
+                                 "redis": {"condition": "service_healthy"}}
     assert app["ports"] == ["127.0.0.1:${STUDY_PORT:-8000}:8000"]
     assert app["env_file"] == ".env"
     assert app["environment"]["STUDY_ENVIRONMENT"] == "production"
@@ -166,3 +167,17 @@ def test_the_dockerignore_keeps_secrets_and_local_data_out() -> None:
     ignored = (ROOT / ".dockerignore").read_text().split()
     for pattern in (".env", ".git", ".venv", "data"):
         assert pattern in ignored
+
+
+def test_decisions_run_on_a_scalable_service_through_the_broker(
+        compose: dict[str, Any]) -> None:
+    services = compose["services"]
+    app, decisions, redis = services["app"], services["decisions"], services["redis"]
+    assert app["environment"]["STUDY_DECISION_ENGINE"] == "celery"
+    broker = app["environment"]["STUDY_CELERY_BROKER_URL"]
+    assert broker == decisions["environment"]["STUDY_CELERY_BROKER_URL"] == \
+        "redis://redis:6379/0"
+    assert decisions["command"] == ["python", "-m", "backend", "decision-worker"]
+    assert decisions["image"] == app["image"]  # the same code decides as serves
+    assert "ports" not in decisions and "container_name" not in decisions  # so it can scale
+    assert redis["image"].startswith("redis:") and "--save" in redis["command"]

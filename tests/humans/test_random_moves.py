@@ -91,11 +91,13 @@ def test_a_mixed_human_enters_danger_only_where_its_knowledge_leaves_no_path(
 
 
 def _greedy_moves(view: HumanView, oracle: DistanceOracle) -> set[Direction]:
-    """The moves the greedy branch may choose (all shortest-path ties)."""
+    """The moves the (safe) greedy branch may choose (all shortest-path ties): on its
+    knowledge, else across the fewest cells it only believes slippery."""
     options = legal_moves(view)
     row = view.layout.step_table[view.pos]
-    for blocked in (view.layout.holes | view.believed_slippery, view.layout.holes):
-        dist = oracle.distances(blocked)
+    own = view.layout.holes | view.believed_slippery
+    known = view.layout.holes | (view.revealed & own)
+    for dist in (oracle.distances(own), oracle.distances_crossing_fewest(known, own & ~known)):
         best = min(dist[row[d]] for d in options)
         if best < UNREACHABLE:
             return {d for d in options if dist[row[d]] == best}

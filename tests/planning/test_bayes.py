@@ -267,23 +267,26 @@ def test_posterior_learns_a_static_users_compliance() -> None:
     grid = load_maps()["MAP4"]
     human = StaticHuman(psi=0.7, compliance=0.2, explanation_bonus=0.0)
     total_complied = total_responses = 0
-    for seed in range(6):
+    seed = 0
+    # rounds until about 100 responses are pooled (since humans no longer fall into the
+    # same cell again and again, one round holds anywhere from one to fifty)
+    while total_responses < 100 and seed < 60:
         policy = PlannerPolicy(bayes_pomcp(PlannerConfig(n_sims=20), robot_actions=(0, 1)))
         result = play_round(grid, human, policy, RoundParams(max_steps=300),
                             random.Random(seed))
+        seed += 1
         assert {r.outcome.effective_robot_action for r in result.steps} <= {
             RobotAction.NO_ASSIST, RobotAction.INTERRUPT}
         responses = [r.outcome.response for r in result.steps
                      if r.outcome.response is not HumanResponse.NO_INTERVENTION]
         complied = sum(r is COMPLIED for r in responses)
-        assert len(responses) >= 30
         # the belief saw every response: Beta(1 + complied, 1 + refused) for interrupts
         counts = policy.belief.particles[0]
         assert counts == (1 + complied, 1 + len(responses) - complied) + (1, 1) * 3
         total_complied += complied
         total_responses += len(responses)
-    # pooled over six rounds the observed compliance is the user's 0.2, within 3 binomial
-    # standard errors (one round's 30-50 responses alone spread by about 0.06)
+    # pooled, the observed compliance is the user's 0.2, within 3 binomial standard errors
+    assert total_responses >= 100
     share = total_complied / total_responses
     assert abs(share - 0.2) < 3 * (0.2 * 0.8 / total_responses) ** 0.5
 

@@ -110,11 +110,14 @@ def test_evaluation_study_gives_every_policy_the_same_decision_time(
     assert study.rules.sensor_limit == 5
     times = {c.min_decision_time_s for c in study.conditions}
     assert len(times) == 1 and None not in times
+    (answer_s,) = times
     for c in study.conditions:
         if c.uses_planner:
-            assert c.planner is not None
-            assert c.planner.max_time_s in times
-            assert c.planner.n_sims >= 100_000, "the time bound, not n_sims, must bind"
+            # the budget where quality peaks (issue 15), and a guard that ends any search
+            # before the common answer time, which every robot then waits for without CPU
+            assert c.planner is not None and c.planner.max_time_s is not None
+            assert c.planner.n_sims == 100
+            assert c.planner.max_time_s < answer_s
     assert study.questionnaires.pre_study == ("demographics", "nars")
     assert study.questionnaires.post_round == ("trust", "likeability", "willingness")
 
