@@ -39,12 +39,12 @@ from celery.exceptions import TimeoutError as CeleryTimeout
 
 from backend.study.decisions import (
     FALLBACK_POLICIES,
-    WAITING_THREADS,
     DecisionRequest,
     DecisionResult,
     compute_decision,
     fallback_decision,
     time_bound,
+    waiting_threads,
 )
 
 TASK = "backend.decide"
@@ -148,9 +148,7 @@ class CeleryDecisions:
 
     async def decide_async(self, request: DecisionRequest) -> DecisionResult:
         with self._lock:
-            if self._waiters is None:
-                self._waiters = ThreadPoolExecutor(WAITING_THREADS,
-                                                   thread_name_prefix="decision-wait")
+            self._waiters = self._waiters or waiting_threads()
             waiters = self._waiters
         return await asyncio.get_running_loop().run_in_executor(waiters, self.decide, request)
 

@@ -171,6 +171,11 @@ def configured_fallback() -> str:
     return Settings().decision_fallback
 
 
+def waiting_threads() -> ThreadPoolExecutor:
+    """Threads that wait for a decision on behalf of async routes (waiting costs no CPU)."""
+    return ThreadPoolExecutor(WAITING_THREADS, thread_name_prefix="decision-wait")
+
+
 def _worker_pid() -> int:
     return multiprocessing.current_process().pid or 0
 
@@ -261,9 +266,7 @@ class DecisionPool:
         participants waiting for the robot never use up the threads the web server needs for
         everything else (database work included)."""
         with self._lock:
-            if self._waiters is None:
-                self._waiters = ThreadPoolExecutor(WAITING_THREADS,
-                                                   thread_name_prefix="decision-wait")
+            self._waiters = self._waiters or waiting_threads()
             waiters = self._waiters
         return await asyncio.get_running_loop().run_in_executor(waiters, self.decide, request)
 
