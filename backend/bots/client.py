@@ -263,8 +263,10 @@ class BotParticipant:
             return api.call("POST", path, body)
         except ApiError as error:
             # the lost first attempt was applied and moved the participant on: carry on
-            # from wherever the server says they are
-            if error.retried and error.code == "wrong_page":
+            # from wherever the server says they are. A "continue" after a round that was
+            # applied lands on the next round, which is not finished: round_not_finished
+            # then says the same (seen in the kill -9 test)
+            if error.retried and error.code in ("wrong_page", "round_not_finished"):
                 return api.call("GET", "/api/v1/me")
             raise
 
