@@ -124,13 +124,9 @@ class KnowledgePlanner:
         oracle = self.oracle(view.layout)
         row = view.layout.step_table[view.pos]
         own = self.blocked(view)
-        holes = view.layout.holes
-        if self.random_moves == "safe":
-            known = holes | (view.revealed & own)
-            cut_off = oracle.distances_crossing_fewest(known, own & ~known)
-        else:
-            cut_off = oracle.distances(holes)
-        for dist in (oracle.distances(own), cut_off):
+        # the cut-off way is only worked out when the human's own map has no path
+        ways = (oracle.distances(own) if i == 0 else self._cut_off(view, own) for i in range(2))
+        for dist in ways:
             best = min(dist[row[d]] for d in options)
             if best < UNREACHABLE:
                 tied = [d for d in options if dist[row[d]] == best]
@@ -152,6 +148,14 @@ class KnowledgePlanner:
                 options = self.safe(view, options) or _out_of_holes(view, options)
             return options[rng.randrange(len(options))]
         return self.greedy(view, rng, exclude)
+
+    def _cut_off(self, view: HumanView, own: int) -> tuple[int, ...]:
+        """The way where its knowledge leaves none (see ``greedy``)."""
+        oracle, holes = self.oracle(view.layout), view.layout.holes
+        if self.random_moves != "safe":
+            return oracle.distances(holes)
+        known = holes | (view.revealed & own)
+        return oracle.distances_crossing_fewest(known, own & ~known)
 
     def _goes_on(self, view: HumanView, exclude: Direction | None) -> bool:
         """With safe moves, whether a human told to do something other than ``exclude`` goes
