@@ -7,11 +7,17 @@ Every command has ``--help`` with examples. The commands that live in their own 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import io
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
+
+if TYPE_CHECKING:  # the commands import what they need when they run: --help stays fast
+    from backend.settings import Settings
+    from backend.study.config import StudyConfig
 
 
 class Command(NamedTuple):
@@ -182,20 +188,31 @@ def validate_main(argv: Sequence[str]) -> int:
             print(f"ok  {slug}: {len(study.conditions)} conditions, "
                   f"{study.main_round_count} main rounds (version {study.content_hash[:12]})")
             if args.capacity:
-                print("    " + _capacity_line(study, Settings().planner_workers))
+                print("    " + _capacity_line(study, Settings()))
     return 1 if failed else 0
 
 
-def _capacity_line(study: object, workers: int) -> str:
+def _local_processes(settings: Settings) -> int:
+    """What the server itself counts: its decision processes, up to the cores less one."""
+    from backend.study.capacity import this_machine, usable_processes
+
+    return usable_processes(settings.planner_workers, this_machine()[1], shares_web=True)
+
+
+def _capacity_line(study: object, settings: Settings) -> str:
     from backend.study.capacity import stated_capacity
     from backend.study.config import StudyConfig
 
     assert isinstance(study, StudyConfig)
-    report = stated_capacity(study, workers=workers)
+    report = stated_capacity(study, workers=_local_processes(settings),
+                             web_ms_per_move=settings.web_ms_per_move)
+    web = (f"; the web process allows {report.web_limit}" if report.web_limit is not None
+           else "")
     return (f"capacity: {report.participants} participants at once on {report.workers} "
             f"decision worker(s) within {report.deadline_s:.2f} s "
             f"(slowest condition {report.slowest.condition}: "
-            f"{report.slowest.mean_ms:.1f} ms a decision, p95 {report.slowest.p95_ms:.1f} ms)")
+            f"{report.slowest.mean_ms:.1f} ms a decision, p95 {report.slowest.p95_ms:.1f} ms"
+            f"{web})")
 
 
 def decision_worker_main(argv: Sequence[str]) -> int:
@@ -224,10 +241,15 @@ def capacity_main(argv: Sequence[str]) -> int:
     parser.add_argument("--study", action="append", metavar="SLUG",
                         help="a study of the configured folder (repeatable; default: all)")
     parser.add_argument("--workers", type=int, default=None, metavar="N",
-                        help="decision workers to state it for (default: "
-                             "STUDY_PLANNER_WORKERS)")
+                        help="decision processes to state it for (default: "
+                             "STUDY_PLANNER_WORKERS, up to this machine's cores less one "
+                             "for the web server, as the server counts them)")
     parser.add_argument("--turns", type=int, default=40, metavar="N",
                         help="decisions timed per condition (default: %(default)s)")
+    parser.add_argument("--engine", choices=("pool", "celery"), default=None,
+                        help="pool: measure here for --workers processes; celery: have each "
+                             "connected decision worker measure itself and add up their "
+                             "shares (default: STUDY_DECISION_ENGINE)")
     args = parser.parse_args(argv)
     if args.turns < 5:
         parser.error(f"--turns must be at least 5, got {args.turns}")
@@ -237,7 +259,7 @@ def capacity_main(argv: Sequence[str]) -> int:
     from backend.study.errors import ConfigError
 
     settings = Settings()
-    workers = settings.planner_workers if args.workers is None else args.workers
+    workers = _local_processes(settings) if args.workers is None else args.workers
     if workers < 1:
         parser.error(f"--workers must be at least 1, got {workers}")
     try:
@@ -249,8 +271,37 @@ def capacity_main(argv: Sequence[str]) -> int:
     if unknown:
         parser.error(f"no study {', '.join(map(repr, unknown))} in {settings.study_dir}; "
                      f"the studies are {', '.join(sorted(studies))}")
-    for slug in args.study or sorted(studies):
-        for line in stated_capacity(studies[slug], workers=workers, turns=args.turns).lines():
+    chosen = {slug: studies[slug] for slug in args.study or sorted(studies)}
+    if (args.engine or settings.decision_engine) == "celery":
+        return _capacity_on_workers(settings, chosen, args.turns)
+    for config in chosen.values():
+        for line in stated_capacity(config, workers=workers, turns=args.turns,
+                                    web_ms_per_move=settings.web_ms_per_move).lines():
+            print(line, flush=True)
+    return 0
+
+
+def _capacity_on_workers(settings: Settings, studies: dict[str, StudyConfig],
+                         turns: int) -> int:
+    from backend.study.calibration import WorkerCalibration
+    from backend.study.capacity import CapacityReport
+    from backend.study.celery_engine import CeleryDecisions
+
+    engine = CeleryDecisions(settings.celery_broker_url, result_url=settings.celery_result_url)
+    reports: dict[str, CapacityReport] = {}
+    try:
+        watch = WorkerCalibration(engine, studies, reports, turns=turns,
+                                  web_ms_per_move=settings.web_ms_per_move)
+        with contextlib.redirect_stdout(io.StringIO()):  # the server's announcements
+            watch.refresh()
+    finally:
+        engine.close()
+    if not watch.measured:
+        print(f"no decision worker is connected to {settings.celery_broker_url} (start one "
+              f"with `python -m backend decision-worker`)", file=sys.stderr)
+        return 1
+    for slug in studies:
+        for line in reports[slug].lines():
             print(line, flush=True)
     return 0
 

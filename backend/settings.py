@@ -41,6 +41,13 @@ class Settings(BaseSettings):
     # participants can play at once (backend/study/capacity.py); "off": no measurement, and
     # only a study's fixed capacity.max_concurrent limits entry
     capacity_calibration: Literal["startup", "off"] = "startup"
+    # with decisions on Celery: how often the server looks for decision workers that joined
+    # or left, measures the new ones and restates each study's capacity
+    capacity_refresh_s: float = Field(default=30.0, gt=0)
+    # CPU of the web process per move (request, database write, reply): bounds the stated
+    # capacity when the robots are cheap. bench/load.py prints it as web_ms_per_move: 7-10 ms
+    # on the 2-core development machine with SQLite, the higher figure with Celery
+    web_ms_per_move: float = Field(default=10.0, gt=0)
     # where robot decisions run: "pool" (worker processes of this server, the default; no
     # broker needed) or "celery" (tasks on the broker below, computed by
     # `python -m backend decision-worker` processes on any machine: backend/study/celery_engine.py)

@@ -4,7 +4,8 @@ Usage:
   python bench/load.py [--participants 100] [--database sqlite|postgres] [--workers 1]
                        [--planner-workers 1] [--think-ms 2000] [--arrive-over 30]
                        [--soak-minutes 0] [--seed 1] [--server-log PATH]
-  python bench/load.py --study evaluation [--times-capacity 1] [--duration-s 180] [...]
+  python bench/load.py --study evaluation [--times-capacity 1] [--duration-s 180]
+                       [--engine pool|celery] [--celery-workers 1] [--broker URL] [...]
 
 ``--study SLUG`` loads a study the server ships (``study_config/``) instead of the synthetic
 one below: the server measures its capacity at start-up, ``--times-capacity F`` brings F times
@@ -13,10 +14,16 @@ that many participants (arriving over ``--arrive-over`` seconds), and the run st
 pace; the copy it serves leaves out the demo and practice rounds, whose robots cost nothing,
 so the bots reach the main rounds within the first minute, and has no max_participants).
 It prints the main line with ``stated_capacity``, ``admitted``, ``waited`` (bots that were
-held on the holding page), ``fallbacks`` and ``deadline_ms``; one line per condition with
+held on the holding page), ``peak_playing`` (most participants in the study at one moment,
+from the database), ``fallbacks`` and ``deadline_ms``; one line per condition with
 the server-side response time (move received to answer written, the hold to the common answer
 time included): ``condition=<id> moves=<n> p50_ms p95_ms max_ms fallbacks=<n>``; and the
-targets of issue 15, ``target=... met=yes|no``.
+targets of issue 15, ``target=... met=yes|no``; and a ``cpu`` line: the CPU seconds of the
+web process, of the decisions (the pool's processes or the Celery workers) and of the bots,
+each per move, and how busy the machine was. ``--engine celery`` starts a private
+``redis-server`` (or uses ``--broker``) and ``--celery-workers`` decision workers of
+``--planner-workers`` processes each before the server, which then has each worker measure
+itself: the stated capacity is the sum of their shares.
 
 Starts the real server (``python -m backend serve``) on a fresh database with a load-test
 study written here (Bayes-POMCP robots at 100 simulations, no minimum decision time, 4x4 maps),
@@ -211,8 +218,8 @@ def database(kind: str, folder: Path) -> Iterator[str]:
 
 @contextmanager
 def server(url: str, studies: Path, folder: Path, port: int, workers: int,
-           planner_workers: int, *, study: str = "load",
-           calibrate: bool = False) -> Iterator[subprocess.Popen[bytes]]:
+           planner_workers: int, *, study: str = "load", calibrate: bool = False,
+           env: dict[str, str] | None = None) -> Iterator[subprocess.Popen[bytes]]:
     try:  # a server left over from an earlier run would answer in place of ours
         httpx.get(f"http://127.0.0.1:{port}/health", timeout=1)
         raise SystemExit(f"port {port} is already in use; stop that server or pass --port")
@@ -224,7 +231,7 @@ def server(url: str, studies: Path, folder: Path, port: int, workers: int,
                                 planner_workers=planner_workers,
                                 env={"STUDY_DATABASE_URL": url, "STUDY_DEFAULT_STUDY": study,
                                      "STUDY_CAPACITY_CALIBRATION":
-                                         "startup" if calibrate else "off"},
+                                         "startup" if calibrate else "off", **(env or {})},
                                 serve_args=("--workers", str(workers)) if workers > 1 else ())
         try:
             wait_until_healthy(f"http://127.0.0.1:{port}", process,
@@ -387,6 +394,15 @@ def main() -> None:
     parser.add_argument("--duration-s", type=float, default=180.0,
                         help="with --study: stop the bots after this long (default "
                              "%(default)s)")
+    parser.add_argument("--engine", choices=("pool", "celery"), default="pool",
+                        help="with --study: where decisions run (celery: a decision worker "
+                             "of --planner-workers processes, started here)")
+    parser.add_argument("--broker", default=None, metavar="URL",
+                        help="with --engine celery: the Redis broker (default: a private "
+                             "redis-server on a free port, stopped afterwards)")
+    parser.add_argument("--celery-workers", type=_at_least(1), default=1,
+                        help="with --engine celery: decision workers to start (each of "
+                             "--planner-workers processes; default %(default)s)")
     print(run(parser.parse_args()), flush=True)
 
 

@@ -147,9 +147,9 @@ def dashboard(request: Request, session: DbSession, admin: CurrentAdmin) -> Resp
     summaries = [admin_service.study_summary(session, studies[slug].config)
                  for slug in sorted(studies)]
     pool = state.pool.stats()
-    health = {slug: monitoring.decision_health(session, studies[slug].config,
-                                               capacity=state.capacity_of(slug), pool=pool)
-              for slug in studies}
+    health = {slug: monitoring.decision_health(
+        session, studies[slug].config, capacity=state.capacity_of(slug), pool=pool,
+        parts=state.capacity[slug].parts if slug in state.capacity else ()) for slug in studies}
     return _render(request, "dashboard.html", {"admin": admin, "studies": summaries,
                                                "health": health, "pool": pool})
 

@@ -10,10 +10,8 @@ from __future__ import annotations
 
 import asyncio
 import logging
-import multiprocessing
 import threading
 from collections.abc import AsyncIterator
-from concurrent.futures import ProcessPoolExecutor
 from contextlib import asynccontextmanager
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -32,7 +30,8 @@ from backend.map_library import load_maps
 from backend.settings import Settings
 from backend.study.accounts import dev_notice
 from backend.study.admin import AdminPolicy
-from backend.study.capacity import CapacityReport, stated_capacity
+from backend.study.calibration import WorkerCalibration, calibrate_locally
+from backend.study.capacity import CapacityReport
 from backend.study.config import load_studies
 from backend.study.decisions import DecisionPool
 
@@ -99,25 +98,21 @@ def decision_engine(settings: Settings) -> DecisionPool | CeleryDecisions:
                         fallback=settings.decision_fallback)
 
 
-def calibrate(state: AppState) -> None:
-    """Measure every study's decisions in a process of its own (never in a decision worker,
-    whose deadlines would count the measurement against a participant's move) and store
-    what each can serve. Runs once, in the background, after start-up."""
-    # with Celery, the processes of every worker connected now: each was measured alike
-    # (they run the same code on like machines; a worker on a slower machine makes this an
-    # over-statement, which bench/load.py would show)
-    workers = max(state.pool.workers, 1)
-    context = multiprocessing.get_context("forkserver")
-    try:
-        with ProcessPoolExecutor(max_workers=1, mp_context=context) as executor:
-            for slug, ctx in sorted(state.studies.items()):
-                report = executor.submit(stated_capacity, ctx.config, workers=workers).result()
-                state.capacity[slug] = report
-                # printed, not logged (as the development notice): the experimenter starting
-                # the server should see what it can serve
-                print(f"capacity: {report.lines()[0]}", flush=True)
-    except Exception:  # a failed measurement leaves entry unlimited, as with calibration off
-        log.exception("capacity calibration failed")
+def start_calibration(state: AppState) -> WorkerCalibration | None:
+    """Start measuring what each study can serve, in the background (see calibration.py)."""
+    if state.settings.capacity_calibration != "startup":
+        return None
+    configs = {slug: ctx.config for slug, ctx in state.studies.items()}
+    if isinstance(state.pool, DecisionPool):
+        threading.Thread(target=calibrate_locally, name="capacity", daemon=True,
+                         args=(configs, state.pool.workers, state.capacity),
+                         kwargs={"web_ms_per_move": state.settings.web_ms_per_move}).start()
+        return None
+    watch = WorkerCalibration(state.pool, configs, state.capacity,
+                              refresh_s=state.settings.capacity_refresh_s,
+                              web_ms_per_move=state.settings.web_ms_per_move)
+    watch.start()
+    return watch
 
 
 def create_app(settings: Settings | None = None, *, auto_migrate: bool = True) -> FastAPI:
@@ -135,13 +130,13 @@ def create_app(settings: Settings | None = None, *, auto_migrate: bool = True) -
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:
         anyio.to_thread.current_default_thread_limiter().total_tokens = settings.web_threads
         await asyncio.to_thread(state.pool.start)
-        if settings.capacity_calibration == "startup":
-            threading.Thread(target=calibrate, args=(state,), name="capacity",
-                             daemon=True).start()
+        watch = start_calibration(state)
         notice = dev_notice(settings)
         if notice:  # printed, not logged: `make run` shows it whatever the log level
             print(notice, flush=True)
         yield
+        if watch is not None:
+            watch.stop()
         state.pool.close()
         engine.dispose()
 

@@ -19,8 +19,12 @@ Deadlines: the web process waits at most the time bound plus the grace for an an
 that (a worker killed mid-decision, the broker gone) the safe fallback answers, the task is
 revoked, and a late result is never read, so each move gets exactly one answer.
 
-CeleryDecisions raises nothing to its callers: every failure becomes a fallback decision whose
-``fallback`` says why.
+Capacity: every worker also listens on a queue of its own (Celery's ``worker_direct``), so
+``measure_on`` can time a study's decisions on that worker's processes, on its machine: the
+stated capacity is the sum of what each worker serves (``backend/study/calibration.py``).
+
+CeleryDecisions raises nothing to its callers from ``decide``: every failure becomes a
+fallback decision whose ``fallback`` says why. ``measure_on`` raises ``CalibrationFailed``.
 """
 
 from __future__ import annotations
@@ -36,7 +40,16 @@ from typing import Any
 
 from celery import Celery
 from celery.exceptions import TimeoutError as CeleryTimeout
+from celery.utils.nodenames import worker_direct
 
+from backend.study.capacity import (
+    CalibrationFailed,
+    ConditionCost,
+    WorkerMeasurement,
+    measure_costs,
+    this_machine,
+)
+from backend.study.config import StudyConfig
 from backend.study.decisions import (
     FALLBACK_POLICIES,
     DecisionRequest,
@@ -48,6 +61,7 @@ from backend.study.decisions import (
 )
 
 TASK = "backend.decide"
+MEASURE_TASK = "backend.measure_costs"
 QUEUE = "decisions"
 DEFAULT_BROKER = "redis://127.0.0.1:6379/0"
 
@@ -64,8 +78,11 @@ def make_celery(broker_url: str = DEFAULT_BROKER, result_url: str | None = None)
         redis_socket_timeout=2, redis_socket_connect_timeout=2,
         broker_transport_options={"socket_timeout": 2, "socket_connect_timeout": 2},
         result_backend_transport_options={"retry_policy": {"timeout": 2}},
-        worker_hijack_root_logger=False)
+        worker_hijack_root_logger=False,
+        # a queue per worker as well as the shared one: capacity is measured worker by worker
+        worker_direct=True)
     app.task(name=TASK)(_decide)
+    app.task(name=MEASURE_TASK)(_measure)
     return app
 
 
@@ -73,6 +90,13 @@ def _decide(payload: dict[str, Any]) -> dict[str, Any]:
     """The task: one decision from a request sent as JSON."""
     request = DecisionRequest(**{**payload, "world": tuple(payload["world"])})
     return asdict(compute_decision(request))
+
+
+def _measure(config: dict[str, Any], turns: int) -> dict[str, Any]:
+    """The task: time a study's decisions here, and say which machine this is."""
+    costs = measure_costs(StudyConfig.model_validate(config), turns=turns)
+    machine, cores = this_machine()
+    return {"costs": [asdict(cost) for cost in costs], "machine": machine, "cores": cores}
 
 
 class CeleryDecisions:
@@ -103,13 +127,31 @@ class CeleryDecisions:
         return self.connected()
 
     def connected(self) -> list[str]:
+        return sorted(self.processes())
+
+    def processes(self) -> dict[str, int]:
+        """Each connected worker's name and its number of decision processes."""
         try:
             stats = self.app.control.inspect(timeout=1.0).stats() or {}
         except Exception:  # the broker is down: no worker is reachable
             stats = {}
-        self._workers = sum(int(s.get("pool", {}).get("max-concurrency", 1))
-                            for s in stats.values())
-        return sorted(stats)
+        found = {name: int(s.get("pool", {}).get("max-concurrency", 1))
+                 for name, s in stats.items()}
+        self._workers = sum(found.values())
+        return found
+
+    def measure_on(self, worker: str, processes: int, config: StudyConfig, *, turns: int = 40,
+                   timeout_s: float = 120.0) -> WorkerMeasurement:
+        """Time ``config``'s decisions on one worker (one of its processes, as a decision)."""
+        try:
+            sent = self.app.send_task(MEASURE_TASK, args=[config.model_dump(mode="json"), turns],
+                                      queue=worker_direct(worker), expires=timeout_s)
+            data = sent.get(timeout=timeout_s, propagate=True)
+        except Exception as error:
+            raise CalibrationFailed(f"worker {worker} did not measure {config.slug!r}: "
+                                    f"{type(error).__name__}: {error}") from error
+        return WorkerMeasurement(worker, processes, str(data["machine"]), int(data["cores"]),
+                                 tuple(ConditionCost(**cost) for cost in data["costs"]))
 
     def decide(self, request: DecisionRequest) -> DecisionResult:
         start = time.perf_counter()

@@ -17,6 +17,7 @@ from sqlalchemy.orm import Session
 
 from backend.db import admin_repo, repo
 from backend.study.admin import aware, now_utc
+from backend.study.capacity import MachineShare
 from backend.study.config import StudyConfig
 
 WINDOW_MINUTES = 15
@@ -40,6 +41,8 @@ class DecisionHealth:
     queued: int  # decisions waiting for a place in the pool (all studies)
     window_minutes: int
     conditions: tuple[ConditionTimes, ...]
+    # on Celery: what the workers on each machine serve
+    parts: tuple[MachineShare, ...] = ()
 
     @property
     def fallbacks(self) -> int:
@@ -47,7 +50,8 @@ class DecisionHealth:
 
 
 def decision_health(session: Session, config: StudyConfig, *, capacity: int | None,
-                    pool: dict[str, int], window_minutes: int = WINDOW_MINUTES,
+                    pool: dict[str, int], parts: tuple[MachineShare, ...] = (),
+                    window_minutes: int = WINDOW_MINUTES,
                     now: datetime | None = None) -> DecisionHealth:
     now = now or now_utc()
     rows = admin_repo.decision_times(session, config.slug, now - timedelta(minutes=window_minutes))
@@ -64,7 +68,7 @@ def decision_health(session: Session, config: StudyConfig, *, capacity: int | No
     playing = repo.count_playing(session, config.slug,
                                  now - timedelta(seconds=config.capacity.active_window_s))
     return DecisionHealth(capacity, playing, pool.get("in_pool", 0), pool.get("queued", 0),
-                          window_minutes, conditions)
+                          window_minutes, conditions, parts)
 
 
 def _pct(values: list[float], q: float) -> float:

@@ -111,3 +111,27 @@ def test_the_dashboard_shows_capacity_response_times_and_fallbacks(
         card = dashboard_card(client)
         assert 'role="alert">1' in card.replace("\n", "").replace("  ", "")
         assert 'class="is-alert"' in card
+
+
+def test_the_dashboard_lists_each_machine_s_share(db_url: str, tmp_path: Path) -> None:
+    from backend.study.capacity import WorkerMeasurement, combined, measure_costs
+
+    settings = Settings(database_url=db_url, planner_workers=0,
+                        study_dir=studies_with(tmp_path, "  when_full: wait\n"))
+    app = create_app(settings)
+    with TestClient(app) as client:
+        sign_in(client)
+        assert "Measured by the decision workers" not in dashboard_card(client)
+        state = app.state.study
+        config = state.studies["demo"].config
+        costs = tuple(measure_costs(config, turns=5))
+        state.capacity["demo"] = combined(config, [
+            WorkerMeasurement("decisions-1@lab-a", 2, "a", 4, costs),
+            WorkerMeasurement("decisions-8@web", 2, "w", 2, costs),
+            WorkerMeasurement("decisions-9@web", 1, "w", 2, costs)], web_machine="w")
+        card = " ".join(dashboard_card(client).split())
+        lab, web = state.capacity["demo"].parts
+        assert f"decisions-1@lab-a (2 processes) {lab.participants};" in card
+        assert (f"decisions-8@web + decisions-9@web (3 processes, 1 counted on 2 cores) "
+                f"{web.participants}.") in card
+        assert f'data-capacity="{lab.participants + web.participants}"' in card

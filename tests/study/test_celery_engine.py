@@ -2,14 +2,12 @@
 ``redis-server`` on a free port, so the test may stop and restart it). A decision made by a
 worker equals the one made here; a worker killed mid-decision and a broker that goes away
 each cost one fallback answer within the deadline, never a lost or doubled one; after a
-broker restart decisions flow again."""
+broker restart decisions flow again. Each worker measures its own decisions, and the stated
+capacity follows the workers as they join and leave."""
 
 from __future__ import annotations
 
-import os
-import signal
 import subprocess
-import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -22,38 +20,10 @@ from backend.study.celery_engine import CeleryDecisions
 from backend.study.config import load_studies
 from backend.study.decisions import DecisionRequest, compute_decision
 from backend.study.game import initial_world
-from tests.live_server import ROOT, free_port
+from tests.brokers import start_redis, start_worker, stop_worker
+from tests.live_server import free_port
 
 pytestmark = pytest.mark.slow
-
-
-def start_redis(port: int, folder: Path) -> subprocess.Popen[bytes]:
-    process = subprocess.Popen(
-        ["redis-server", "--port", str(port), "--bind", "127.0.0.1", "--save", "",
-         "--appendonly", "no", "--dir", str(folder)],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 10
-    while time.monotonic() < deadline:
-        if subprocess.run(["redis-cli", "-p", str(port), "ping"], capture_output=True,
-                          text=True, check=False).stdout.strip() == "PONG":
-            return process
-        time.sleep(0.1)
-    process.kill()
-    raise RuntimeError("redis-server did not start")
-
-
-def start_worker(broker: str, log: Path) -> subprocess.Popen[bytes]:
-    return subprocess.Popen(
-        [sys.executable, "-m", "backend", "decision-worker", "--concurrency", "1",
-         "--broker", broker], cwd=ROOT, stdout=log.open("ab"), stderr=subprocess.STDOUT,
-        start_new_session=True)
-
-
-def stop(process: subprocess.Popen[bytes]) -> None:
-    """Kill the worker and the decision processes it forked (its whole session)."""
-    if process.poll() is None:
-        os.killpg(process.pid, signal.SIGKILL)
-    process.wait(timeout=10)
 
 
 def wait_for_worker(engine: CeleryDecisions, timeout_s: float = 60) -> None:
@@ -101,7 +71,7 @@ def test_a_worker_decides_as_this_process_would(broker: tuple[str, int, Path]) -
         assert engine.fallbacks == 0
     finally:
         engine.close()
-        stop(worker)
+        stop_worker(worker)
 
 
 def test_a_worker_killed_mid_decision_costs_one_fallback_within_the_deadline(
@@ -117,7 +87,7 @@ def test_a_worker_killed_mid_decision_costs_one_fallback_within_the_deadline(
         started = time.monotonic()
         def kill_soon() -> None:
             time.sleep(max(0.0, killer_at - time.monotonic()))
-            stop(worker)  # the whole worker, its decision process included
+            stop_worker(worker)  # the whole worker, its decision process included
 
         threading.Thread(target=kill_soon).start()
         answer = engine.decide(request(slow=True))
@@ -133,7 +103,7 @@ def test_a_worker_killed_mid_decision_costs_one_fallback_within_the_deadline(
         assert again.fallback is None and engine.fallbacks == 1
     finally:
         engine.close()
-        stop(worker)
+        stop_worker(worker)
 
 
 def test_decisions_flow_again_after_the_broker_restarts(broker: tuple[str, int, Path],
@@ -165,11 +135,79 @@ def test_decisions_flow_again_after_the_broker_restarts(broker: tuple[str, int, 
             restarted.wait(timeout=10)
     finally:
         engine.close()
-        stop(worker)
+        stop_worker(worker)
 
 
-def test_a_server_on_the_celery_engine_serves_a_whole_study(broker: tuple[str, int, Path],
-                                                            tmp_path: Path) -> None:
+def processes_become(engine: CeleryDecisions, count: int, timeout_s: float = 60) -> None:
+    deadline = time.monotonic() + timeout_s
+    while len(engine.processes()) != count:
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"expected {count} workers, have {engine.processes()}")
+        time.sleep(0.5)
+
+
+def test_each_worker_measures_itself_and_the_capacity_follows_the_workers(
+        broker: tuple[str, int, Path]) -> None:
+    from backend.study.calibration import WorkerCalibration
+    from backend.study.capacity import CapacityReport, capacity, this_machine
+
+    url, _, folder = broker
+    study = load_studies()["evaluation"]
+    first = start_worker(url, folder / "a.log", concurrency=1)
+    second = None
+    engine = CeleryDecisions(url)
+    reports: dict[str, CapacityReport] = {}
+    watch = WorkerCalibration(engine, {"evaluation": study}, reports, turns=8)
+    # the workers run here: as if the web server were elsewhere, then as it is, beside them
+    watch.web_machine = "another machine"
+    try:
+        wait_for_worker(engine)
+        assert watch.refresh()
+        one = reports["evaluation"]
+        (machine,) = one.parts
+        (name_a,) = machine.workers
+        assert (machine.processes, machine.counted) == (1, 1)
+        measured = watch.measured[name_a]["evaluation"]
+        assert measured.machine == this_machine()[0] and measured.cores == this_machine()[1]
+        assert {c.condition for c in measured.costs} >= {"heuristic", "bayes_pomcp",
+                                                        "adv_bayes_pomcp"}
+        assert all(c.decisions == 8 for c in measured.costs)
+        # the figure is what that worker's own measurement gives
+        assert one.participants == capacity(study, measured.costs, workers=1).participants > 0
+        assert not watch.refresh()  # nothing changed: nobody is measured again
+
+        second = start_worker(url, folder / "b.log", concurrency=2)
+        processes_become(engine, 2)
+        assert watch.refresh()
+        (both,) = reports["evaluation"].parts  # one machine, two workers
+        assert len(both.workers) == 2 and both.processes == 3
+        assert both.counted == min(3, this_machine()[1])
+        assert reports["evaluation"].participants > one.participants or both.counted == 1
+        watch.web_machine = this_machine()[0]  # the web server here too: it keeps a core
+        watch.measured.clear()
+        watch.refresh()
+        assert reports["evaluation"].parts[0].counted == max(1, min(3, this_machine()[1] - 1))
+
+        stop_worker(first)
+        processes_become(engine, 1)
+        assert watch.refresh()
+        (left,) = reports["evaluation"].parts
+        assert left.processes == 2 and name_a not in watch.measured
+
+        stop_worker(second)
+        processes_become(engine, 0)
+        watch.refresh()
+        assert reports["evaluation"].participants == 0  # nobody could answer: entry waits
+    finally:
+        engine.close()
+        stop_worker(first)
+        if second is not None:
+            stop_worker(second)
+
+
+def test_a_server_on_celery_holds_newcomers_until_a_worker_joins_then_serves_a_whole_study(
+        broker: tuple[str, int, Path], tmp_path: Path) -> None:
+    import httpx
     from sqlalchemy import create_engine, func, select
     from sqlalchemy.orm import Session
 
@@ -179,11 +217,32 @@ def test_a_server_on_the_celery_engine_serves_a_whole_study(broker: tuple[str, i
     from tests.live_server import copy_study_config, serve
 
     url, _, folder = broker
-    worker = start_worker(url, folder / "worker.log")
+    worker = None
     try:
         studies = copy_study_config(tmp_path / "studies")
-        env = {"STUDY_DECISION_ENGINE": "celery", "STUDY_CELERY_BROKER_URL": url}
+        env = {"STUDY_DECISION_ENGINE": "celery", "STUDY_CELERY_BROKER_URL": url,
+               "STUDY_CAPACITY_CALIBRATION": "startup", "STUDY_CAPACITY_REFRESH_S": "1"}
         with serve(tmp_path, studies, env=env) as server:
+            def stated() -> int | None:
+                value = httpx.get(f"{server.url}/health", timeout=5).json()["capacity"]["demo"]
+                return value if isinstance(value, int) else None
+
+            deadline = time.monotonic() + 30
+            while stated() is None and time.monotonic() < deadline:
+                time.sleep(0.2)
+            assert stated() == 0  # no worker yet: nobody would get an answer
+            entry = httpx.post(f"{server.url}/api/v1/studies/demo/participants",
+                               json={"recruitment": {}}, timeout=5)
+            assert entry.status_code == 503 and entry.json()["error"] == "study_busy"
+
+            worker = start_worker(url, folder / "worker.log")
+            deadline = time.monotonic() + 90
+            while not stated() and time.monotonic() < deadline:
+                time.sleep(0.5)
+            assert (stated() or 0) > 0, server.log_text()[-2000:]
+            # the server tells the experimenter, first with nobody, then with the worker
+            assert "capacity: study=demo workers=0 " in server.log_text()
+            assert "capacity: study=demo workers=1 " in server.log_text()
             (result,) = run_bots(RunSettings(url=server.url, study="demo", n=1, seed=4,
                                              populations=parse_population(
                                                  "static:psi=0.8,theta=0.8"), timeout_s=30))
@@ -196,4 +255,5 @@ def test_a_server_on_the_celery_engine_serves_a_whole_study(broker: tuple[str, i
             engine.dispose()
             assert steps and steps > 10 and fallbacks == 0
     finally:
-        stop(worker)
+        if worker is not None:
+            stop_worker(worker)
