@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 if TYPE_CHECKING:  # the commands import what they need when they run: --help stays fast
     from backend.settings import Settings
-    from backend.study.config import StudyConfig
+    from backend.study.definitions import StudyConfig
 
 
 class Command(NamedTuple):
@@ -53,7 +53,7 @@ COMMANDS: dict[str, Command] = {
                        "--out results/evaluation", "backend.analysis.__main__:main"),
     "create-admin": Command("make an admin account line for STUDY_ADMIN_ACCOUNTS",
                             "python -m backend create-admin alice",
-                            "backend.study.accounts:create_admin_main"),
+                            "backend.study.administration.accounts:create_admin_main"),
     "backup": Command("copy the database consistently while the server runs (SQLite or "
                       "PostgreSQL)", "python -m backend backup --out backups/",
                       "backend.ops.backup:backup_main"),
@@ -144,8 +144,8 @@ def _preflight() -> str | None:
     from pydantic import ValidationError
 
     from backend.settings import Settings
-    from backend.study.admin import AdminPolicy
-    from backend.study.config import load_studies
+    from backend.study.administration.service import AdminPolicy
+    from backend.study.definitions import load_studies
     from backend.study.errors import ConfigError
 
     try:
@@ -168,7 +168,7 @@ def validate_main(argv: Sequence[str]) -> int:
                              "can play at once (default on; a few seconds a study)")
     args = parser.parse_args(argv)
     from backend.settings import Settings
-    from backend.study.config import load_studies, load_study
+    from backend.study.definitions import load_studies, load_study
     from backend.study.errors import ConfigError
 
     paths: list[Path] = args.paths or [Settings().study_dir]
@@ -194,14 +194,14 @@ def validate_main(argv: Sequence[str]) -> int:
 
 def _local_processes(settings: Settings) -> int:
     """What the server itself counts: its decision processes, up to the cores less one."""
-    from backend.study.capacity import this_machine, usable_processes
+    from backend.study.decisions.capacity import this_machine, usable_processes
 
     return usable_processes(settings.planner_workers, this_machine()[1], shares_web=True)
 
 
 def _capacity_line(study: object, settings: Settings) -> str:
-    from backend.study.capacity import stated_capacity
-    from backend.study.config import StudyConfig
+    from backend.study.decisions.capacity import stated_capacity
+    from backend.study.definitions import StudyConfig
 
     assert isinstance(study, StudyConfig)
     report = stated_capacity(study, workers=_local_processes(settings),
@@ -225,7 +225,7 @@ def decision_worker_main(argv: Sequence[str]) -> int:
     import os
 
     from backend.settings import Settings
-    from backend.study.celery_engine import worker_main
+    from backend.study.decisions.celery_engine import worker_main
 
     settings = Settings()
     concurrency = args.concurrency or os.cpu_count() or 1
@@ -254,8 +254,8 @@ def capacity_main(argv: Sequence[str]) -> int:
     if args.turns < 5:
         parser.error(f"--turns must be at least 5, got {args.turns}")
     from backend.settings import Settings
-    from backend.study.capacity import stated_capacity
-    from backend.study.config import load_studies
+    from backend.study.decisions.capacity import stated_capacity
+    from backend.study.definitions import load_studies
     from backend.study.errors import ConfigError
 
     settings = Settings()
@@ -283,9 +283,9 @@ def capacity_main(argv: Sequence[str]) -> int:
 
 def _capacity_on_workers(settings: Settings, studies: dict[str, StudyConfig],
                          turns: int) -> int:
-    from backend.study.calibration import WorkerCalibration
-    from backend.study.capacity import CapacityReport
-    from backend.study.celery_engine import CeleryDecisions
+    from backend.study.decisions.calibration import WorkerCalibration
+    from backend.study.decisions.capacity import CapacityReport
+    from backend.study.decisions.celery_engine import CeleryDecisions
 
     engine = CeleryDecisions(settings.celery_broker_url, result_url=settings.celery_result_url)
     reports: dict[str, CapacityReport] = {}

@@ -17,9 +17,9 @@ from sqlalchemy.exc import ArgumentError, SQLAlchemyError
 
 from backend.db.engine import make_engine, normalise_url, session_factory
 from backend.settings import Settings
+from backend.study.data.export import write_directory, write_zip
+from backend.study.definitions.instruments import load_instruments
 from backend.study.errors import StudyError
-from backend.study.export import write_directory, write_zip
-from backend.study.instruments import load_instruments
 
 EXAMPLES = """\
 examples:

@@ -38,8 +38,8 @@ class Settings(BaseSettings):
     # heuristic robot (STUDY_DECISION_FALLBACK)
     decision_fallback: Literal["no_assist", "heuristic"] = "no_assist"
     # time every study's robots at start-up (in a separate process) and state how many
-    # participants can play at once (backend/study/capacity.py); "off": no measurement, and
-    # only a study's fixed capacity.max_concurrent limits entry
+    # participants can play at once (backend/study/decisions/capacity.py); "off": no
+    # measurement, and only a study's fixed capacity.max_concurrent limits entry
     capacity_calibration: Literal["startup", "off"] = "startup"
     # with decisions on Celery: how often the server looks for decision workers that joined
     # or left, measures the new ones and restates each study's capacity
@@ -49,8 +49,8 @@ class Settings(BaseSettings):
     # on the 2-core development machine with SQLite, the higher figure with Celery
     web_ms_per_move: float = Field(default=10.0, gt=0)
     # where robot decisions run: "pool" (worker processes of this server, the default; no
-    # broker needed) or "celery" (tasks on the broker below, computed by
-    # `python -m backend decision-worker` processes on any machine: backend/study/celery_engine.py)
+    # broker needed) or "celery" (tasks on the broker below, computed by `python -m backend
+    # decision-worker` processes on any machine: backend/study/decisions/celery_engine.py)
     decision_engine: Literal["pool", "celery"] = "pool"
     celery_broker_url: str = "redis://127.0.0.1:6379/0"
     celery_result_url: str | None = None  # default: the broker (Redis)
@@ -61,7 +61,8 @@ class Settings(BaseSettings):
     # largest real one, a questionnaire with free-text answers, is a few KiB)
     max_body_bytes: int = Field(default=64 * 1024, ge=1024, le=16 * 1024 * 1024)
     # production refuses to start without real admin accounts and Secure cookies
-    # (backend/study/accounts.py::resolve_accounts); development has a documented dev account
+    # (backend/study/administration/accounts.py::resolve_accounts); development has a
+    # documented dev account
     environment: Literal["development", "production"] = "development"
     # experimenter accounts, ``alice=<hash>;bob=<hash>``; each entry comes from
     # ``python -m backend create-admin alice``

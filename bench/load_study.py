@@ -45,7 +45,7 @@ def decision_engine(args: argparse.Namespace,
     if args.engine == "pool":
         yield {}, []
         return
-    from backend.study.celery_engine import CeleryDecisions
+    from backend.study.decisions.celery_engine import CeleryDecisions
     from tests.brokers import start_redis, start_worker, stop_worker
     from tests.live_server import free_port
 
@@ -225,7 +225,7 @@ def run_shipped(args: argparse.Namespace) -> str:
 
 
 def _deadline(slug: str) -> float:
-    from backend.study.capacity import deadline_of
-    from backend.study.config import load_study
+    from backend.study.decisions.capacity import deadline_of
+    from backend.study.definitions import load_study
 
     return deadline_of(load_study(ROOT / "study_config" / f"{slug}.yaml"))

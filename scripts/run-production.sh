@@ -53,7 +53,7 @@ fi
 preflight='
 import sys
 from backend.settings import Settings
-from backend.study.admin import AdminPolicy
+from backend.study.administration.service import AdminPolicy
 from backend.study.errors import StudyError
 try:
     AdminPolicy.from_settings(Settings())

@@ -8,7 +8,7 @@ from sqlalchemy.orm import Session
 
 from backend.db import repo
 from backend.db.models import Round
-from backend.study.replay import decisions_reproduced, replay_round
+from backend.study.participation.replay import decisions_reproduced, replay_round
 
 
 def assert_rounds_replay(session: Session, rounds: Iterable[Round]) -> None:

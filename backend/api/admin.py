@@ -27,12 +27,12 @@ from backend.api.admin_auth import (
 from backend.api.deps import DbSession
 from backend.api.pages import FRONTEND
 from backend.db import admin_repo
-from backend.study import admin as admin_service
-from backend.study import monitoring
-from backend.study.admin import SignedIn
-from backend.study.config import StudyConfig
+from backend.study.administration import monitoring
+from backend.study.administration import service as admin_service
+from backend.study.administration.service import SignedIn
+from backend.study.definitions import StudyConfig
+from backend.study.definitions.stored import config_from_snapshot
 from backend.study.errors import LoginFailed, NotFound, TooManyLoginAttempts
-from backend.study.stored import config_from_snapshot
 
 router = APIRouter(include_in_schema=False)
 templates = Jinja2Templates(directory=FRONTEND / "templates")

@@ -21,8 +21,8 @@ from urllib.parse import quote
 from fastapi import Depends, HTTPException, Request, Response
 
 from backend.api.deps import DbSession
-from backend.study import admin as admin_service
-from backend.study.admin import AdminPolicy, SignedIn
+from backend.study.administration import service as admin_service
+from backend.study.administration.service import AdminPolicy, SignedIn
 from backend.study.errors import Forbidden
 
 LOGIN_PATH = "/admin/login"

@@ -20,8 +20,9 @@ from backend.analysis.report import AnalysisReport, build_report
 from backend.api.admin_auth import CurrentAdmin
 from backend.api.deps import DbSession
 from backend.api.pages import templates
-from backend.study import export, replay
+from backend.study.data import export
 from backend.study.errors import InvalidRequest, NotFound
+from backend.study.participation import replay
 
 router = APIRouter(include_in_schema=False)
 FIGURES = ("reward", "rankings", "scales")

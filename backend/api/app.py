@@ -28,17 +28,17 @@ from backend.db import repo
 from backend.db.engine import make_engine, migrate, session_factory
 from backend.map_library import load_maps
 from backend.settings import Settings
-from backend.study.accounts import dev_notice
-from backend.study.admin import AdminPolicy
-from backend.study.calibration import WorkerCalibration, calibrate_locally
-from backend.study.capacity import CapacityReport
-from backend.study.config import load_studies
-from backend.study.decisions import DecisionPool
+from backend.study.administration.accounts import dev_notice
+from backend.study.administration.service import AdminPolicy
+from backend.study.decisions.calibration import WorkerCalibration, calibrate_locally
+from backend.study.decisions.capacity import CapacityReport
+from backend.study.decisions.engine import DecisionPool
+from backend.study.definitions import load_studies
 
 if TYPE_CHECKING:
-    from backend.study.celery_engine import CeleryDecisions
-from backend.study.flow import StudyContext
-from backend.study.instruments import load_instruments
+    from backend.study.decisions.celery_engine import CeleryDecisions
+from backend.study.definitions.instruments import load_instruments
+from backend.study.participation.flow import StudyContext
 
 log = logging.getLogger("backend.api")
 
@@ -88,7 +88,7 @@ def _register(sessions: sessionmaker[Session], settings: Settings) -> dict[str, 
 def decision_engine(settings: Settings) -> DecisionPool | CeleryDecisions:
     """The worker pool of this server, or Celery workers reached through a broker."""
     if settings.decision_engine == "celery":
-        from backend.study.celery_engine import CeleryDecisions
+        from backend.study.decisions.celery_engine import CeleryDecisions
 
         return CeleryDecisions(settings.celery_broker_url, result_url=settings.celery_result_url,
                                grace_s=settings.decision_grace_s,

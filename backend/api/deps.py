@@ -16,9 +16,9 @@ from starlette.concurrency import run_in_threadpool
 
 from backend.db import repo
 from backend.db.models import Participant
+from backend.study.definitions.stored import config_from_snapshot
 from backend.study.errors import Forbidden, NotFound
-from backend.study.flow import StudyContext, hash_token
-from backend.study.stored import config_from_snapshot
+from backend.study.participation.flow import StudyContext, hash_token
 
 
 def app_state(request: Request):  # type: ignore[no-untyped-def]

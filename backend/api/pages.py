@@ -16,9 +16,9 @@ from backend.api.deps import DbSession, study_of
 from backend.api.errors import status_for
 from backend.db import repo
 from backend.db.models import Participant
-from backend.study import flow
-from backend.study.config import StudyConfig
+from backend.study.definitions import StudyConfig
 from backend.study.errors import StudyBusy, StudyError
+from backend.study.participation import flow
 
 FRONTEND = Path(__file__).resolve().parent.parent.parent / "frontend"
 templates = Jinja2Templates(directory=FRONTEND / "templates")

@@ -14,8 +14,9 @@ from backend.api import schemas
 from backend.api.deps import as_participant, in_transaction, study_of
 from backend.api.pages import set_session_cookie
 from backend.db.models import Participant
-from backend.study import admin, flow, game
 from backend.study.errors import NotFound
+from backend.study.participation import flow, game
+from backend.study.participation.recruitment import recruitment
 
 router = APIRouter()
 
@@ -39,7 +40,7 @@ def _page(request: Request, session: Session, participant: Any) -> dict[str, Any
 async def study_info(slug: str, request: Request) -> schemas.StudyInfo:
     config = _context(request, slug).config
     # the admin's open/closed switch overrides the file
-    state = await in_transaction(request, lambda session: admin.recruitment(
+    state = await in_transaction(request, lambda session: recruitment(
         session, slug, config_open=config.open, config_pilot=config.pilot))
     return schemas.StudyInfo(slug=config.slug, title=config.title,
                              description=config.description,

@@ -60,10 +60,24 @@ class PageResponse(BaseModel):
     progress: dict[str, Any]
 
 
+class TurnView(BaseModel):
+    """What the robot did on one turn, with every sentence the participant reads about it (the
+    browser shows them as they are). The other keys (the actions, positions, fall, sensor
+    reading, goal, step cost and reward) pass through unchanged."""
+
+    model_config = ConfigDict(extra="allow")
+    message: str = Field(description="what happened: the move, or the robot's intervention")
+    explanation: str | None = Field(None, description="the robot's reason, when it gives one")
+    title: str | None = Field(None, description="the message's head line, e.g. 'Sensor result' "
+                              "or 'A fall: back to the start'; none for a plain move")
+    outcome: str | None = Field(None, description="the result in words: a fall, the sensor's "
+                                "reading, the goal, no steps left; none when nothing to add")
+
+
 class TurnResponse(BaseModel):
     model_config = ConfigDict(extra="allow")
     seq: int
-    turn: dict[str, Any]
+    turn: TurnView
     board: dict[str, Any]
 
 

@@ -100,13 +100,41 @@ def _plain(action: HumanAction) -> str:
     return f"You moved {action.direction.label}."
 
 
-def fall_notice() -> str:
-    return "The robot slipped into the water. The team goes back to the start."
+# --- what the participant reads about the turn's result ----------------------------------------
+class Fall(StrEnum):
+    """What the team fell into: a hole (on the public map) or the slippery cell it stepped
+    on (which the participant sees from then on). Nothing about any other cell."""
+
+    HOLE = "hole"
+    SLIPPERY = "slippery"
 
 
-def detection_notice(direction: Direction, slippery: bool) -> str:
-    verdict = "slippery" if slippery else "safe"
-    return f"The sensor shows that {_WHERE[direction]} is {verdict}."
+@dataclass(frozen=True)
+class TurnNotice:
+    """The message's head line and its outcome sentences, shown as they are; ``None`` when
+    there is nothing to say."""
+
+    title: str | None
+    outcome: str | None
+
+
+_TITLE = {
+    InterventionKind.INTERRUPT: "The robot stopped your move",
+    InterventionKind.TAKE_CONTROL: "The robot took control",
+}
+_SENSOR_TITLE = "Sensor result"
+_FALL_TITLE = "A fall: back to the start"
+
+
+def fall_notice(fall: Fall, *, back_to_start: bool) -> str:
+    """The fall, and (when the title does not already say so) that the team starts over."""
+    what = ("The robot fell into a hole." if fall is Fall.HOLE
+            else "The ice was slippery: the robot slipped into the water.")
+    return f"{what} Back to the start." if back_to_start else what
+
+
+def detection_notice(slippery: bool) -> str:
+    return f"The sensor shows: that cell is {'slippery' if slippery else 'safe'}."
 
 
 def goal_notice() -> str:
@@ -115,3 +143,37 @@ def goal_notice() -> str:
 
 def out_of_steps_notice() -> str:
     return "No steps are left: the round is over."
+
+
+def turn_notice(
+    action: HumanAction,
+    kind: InterventionKind,
+    *,
+    fall: Fall | None,
+    detected_slippery: bool | None,
+    reached_goal: bool,
+    round_over: bool,
+) -> TurnNotice:
+    """The title and outcome of one turn's message. ``kind`` is the robot's effective answer;
+    a turn with no title of its own takes the fall's or the goal's as its title."""
+    title: str | None
+    outcomes: list[str] = []
+    if action.is_detect:
+        title = _SENSOR_TITLE
+        if detected_slippery is not None:
+            outcomes.append(detection_notice(detected_slippery))
+    else:
+        title = _TITLE.get(kind)
+    if fall is not None:
+        fall_is_title = title is None
+        if fall_is_title:
+            title = _FALL_TITLE
+        outcomes.insert(0, fall_notice(fall, back_to_start=not fall_is_title))
+    if reached_goal:
+        if title is None:
+            title = goal_notice()
+        else:
+            outcomes.append(goal_notice())
+    elif round_over:
+        outcomes.append(out_of_steps_notice())
+    return TurnNotice(title=title, outcome=" ".join(outcomes) or None)

@@ -12,7 +12,7 @@ from sqlalchemy import create_engine, select
 
 from backend.db.models import Base
 from backend.settings import Settings
-from backend.study import accounts
+from backend.study.administration import accounts
 
 XSS = "<script>alert(1)</script>"
 DEV = {"username": "admin", "password": accounts.DEV_PASSWORD}

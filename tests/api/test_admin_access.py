@@ -17,7 +17,7 @@ from backend.api.admin_auth import safe_next
 from backend.api.app import create_app
 from backend.db.models import AdminSession, LoginAttempt
 from backend.settings import Settings
-from backend.study import accounts
+from backend.study.administration import accounts
 from backend.study.errors import ConfigError, InvalidRequest
 from tests.api.admin_helpers import (
     ALICE_PASSWORD,

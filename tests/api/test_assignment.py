@@ -14,7 +14,7 @@ from sqlalchemy import select, update
 
 from backend.api.app import create_app
 from backend.db.models import Participant
-from backend.study import flow
+from backend.study.participation import flow
 
 
 def _cells(client: TestClient) -> Counter[int]:

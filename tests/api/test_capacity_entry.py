@@ -114,7 +114,7 @@ def test_the_dashboard_shows_capacity_response_times_and_fallbacks(
 
 
 def test_the_dashboard_lists_each_machine_s_share(db_url: str, tmp_path: Path) -> None:
-    from backend.study.capacity import WorkerMeasurement, combined, measure_costs
+    from backend.study.decisions.capacity import WorkerMeasurement, combined, measure_costs
 
     settings = Settings(database_url=db_url, planner_workers=0,
                         study_dir=studies_with(tmp_path, "  when_full: wait\n"))

@@ -13,7 +13,7 @@ from backend.db.models import Participant, QuestionnaireResponse, Round, Step
 from backend.domain import Game, RoundParams, WorldState
 from backend.domain.grid import cells_of
 from backend.settings import Settings
-from backend.study.decisions import grid_for
+from backend.study.decisions.engine import grid_for
 from tests.api.walker import greedy_move, valid_answers, walk
 
 # anything that would tell the participant the truth or the robot's mind

@@ -13,9 +13,8 @@ from backend.api.app import create_app
 from backend.db.models import Event, Participant, Round, Step, Study
 from backend.domain import Game, RoundParams, WorldState, resolve_turn
 from backend.settings import Settings
-from backend.study.decisions import DecisionRequest, compute_decision, grid_for
-from backend.study.game import turn_seed
-from backend.study.replay import logged_human_action
+from backend.study.decisions.engine import DecisionRequest, compute_decision, grid_for, turn_seed
+from backend.study.participation.replay import logged_human_action
 from tests.api.test_flow import _enter, _move, _to_first_round, sessions
 from tests.api.walker import walk
 

@@ -15,7 +15,7 @@ from sqlalchemy import select
 from backend.api.app import create_app
 from backend.db.models import Round
 from backend.settings import Settings
-from backend.study.game import game_for
+from backend.study.participation.game import game_for
 from tests.api.test_flow import sessions
 from tests.api.walker import valid_answers
 

@@ -11,9 +11,9 @@ from fastapi.testclient import TestClient
 from sqlalchemy import func, select
 
 from backend.db.models import Participant, Round, Step
-from backend.study import flow, game
-from backend.study.decisions import compute_decision
+from backend.study.decisions.engine import compute_decision
 from backend.study.errors import Conflict
+from backend.study.participation import flow, game
 from tests.api.test_flow import _enter, _to_first_round, sessions
 from tests.api.walker import greedy_move
 

@@ -32,8 +32,12 @@ from backend.domain.turns import resolve_turn
 from backend.domain.views import human_view
 from backend.humans.population import parse_human, parse_population
 from backend.map_library import load_maps
-from backend.study import game as server_game
-from backend.study.instruments import load_instruments, validate_answers, validate_ranking
+from backend.study.definitions.instruments import (
+    load_instruments,
+    validate_answers,
+    validate_ranking,
+)
+from backend.study.participation import game as server_game
 from tests.live_server import ROOT, copy_study_config, free_port, serve
 
 POPULATIONS = "static:psi=0.7,theta=beta(60,40); dynamic:rule=outcome,psi=0.9"

@@ -9,7 +9,7 @@ import httpx
 from playwright.sync_api import Page, expect
 
 from backend.bots.__main__ import main as bots_main
-from backend.study.accounts import DEV_PASSWORD
+from backend.study.administration.accounts import DEV_PASSWORD
 from tests.browser.conftest import LiveServer
 
 

@@ -17,7 +17,7 @@ import pytest
 from backend.analysis.__main__ import main as analyse_main
 from backend.bots.__main__ import main as bots_main
 from backend.export import main as export_main
-from backend.study.export import TABLES
+from backend.study.data.export import TABLES
 from tests.live_server import copy_study_config, serve
 
 N_BOTS = 4

@@ -33,7 +33,7 @@ from backend.domain import Game, RoundParams, WorldState
 from backend.domain.grid import cells_of
 from backend.map_library import load_maps
 from backend.settings import Settings
-from backend.study.decisions import grid_for
+from backend.study.decisions.engine import grid_for
 from tests.api.test_flow import HIDDEN_KEYS, keys_of
 from tests.api.walker import walk
 

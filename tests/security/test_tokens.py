@@ -15,7 +15,7 @@ from sqlalchemy import select
 from backend.api.app import create_app
 from backend.db.models import Participant, Round
 from backend.settings import Settings
-from backend.study import flow
+from backend.study.participation import flow
 from tests.api.admin_helpers import two_accounts
 from tests.api.walker import greedy_move
 from tests.security.crashes import crash_reply

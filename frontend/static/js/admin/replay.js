@@ -4,7 +4,7 @@
 // belief about the participant's compliance over time.
 //
 // The data comes rendered into <script type="application/json" id="replay-data">: the
-// server's replay (backend/study/replay.py): {round, frames, steps, consistent, mismatches}.
+// server's replay (backend/study/participation/replay.py): {round, frames, steps, consistent, mismatches}.
 // frames[0] is the board before the first turn; frames[k] the board after steps[k - 1].
 
 import { renderBoard, renderLegend, legendItems, neighbour } from "/static/js/board.js";

@@ -1,0 +1,359 @@
+"""The participant flow: entry and assignment, then one page at a time.
+
+Every action names the page it belongs to; an action for any other page is refused with a
+``Conflict`` that carries the current page, so a stale tab or a bot can always find its way
+back. Status ladder: started -> consented -> playing -> post_study -> completed, or declined,
+withdrawn, or timed_out: a participant idle for longer than the study's
+``active_cutoff_minutes`` is marked timed out when the next participant arrives, which frees
+their counterbalance cell; their participation has ended (as on Prolific).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import random
+import secrets
+import zlib
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass
+from datetime import UTC, datetime, timedelta
+from typing import Any
+
+from sqlalchemy.orm import Session
+
+from backend.db import repo
+from backend.db.models import Event, Participant, QuestionnaireResponse, Round
+from backend.study.decisions.engine import DecisionResult
+from backend.study.definitions import StudyConfig
+from backend.study.definitions.counterbalance import condition_orders, order_for
+from backend.study.definitions.instruments import Instrument, validate_answers, validate_ranking
+from backend.study.definitions.plan import Page, build_plan, progress
+from backend.study.definitions.study import map_order
+from backend.study.errors import (
+    Conflict,
+    Forbidden,
+    InvalidRequest,
+    NotFound,
+    StudyBusy,
+    StudyClosed,
+)
+from backend.study.participation import game
+from backend.study.participation.recruitment import recruitment as admin_switches
+
+CODE_ALPHABET = "ABCDEFGHJKLMNPQRSTUVWXYZ23456789"  # no 0/O or 1/I look-alikes
+MAX_PARAM_LENGTH = 128
+EVENT_KINDS = ("page_shown", "reload", "focus_lost", "focus_gained", "resumed", "visibility")
+
+
+@dataclass(frozen=True)
+class StudyContext:
+    """A study as the flow needs it: its validated config, its database row, instruments."""
+
+    config: StudyConfig
+    study_id: int
+    instruments: Mapping[str, Instrument]
+
+
+def hash_token(token: str) -> str:
+    return hashlib.sha256(token.encode()).hexdigest()
+
+
+def _now() -> datetime:
+    return datetime.now(UTC)
+
+
+# --- entry ----------------------------------------------------------------------------------
+def enter(session: Session, ctx: StudyContext, params: Mapping[str, str], *,
+          user_agent: str | None, is_bot: bool = False,
+          capacity: int | None = None) -> tuple[Participant, str]:
+    """Create a participant in the least-filled counterbalance cell; returns it and its token.
+    ``capacity`` (how many may play at once; None: no limit known) turns a newcomer beyond it
+    away for now, as the study's ``capacity.when_full`` says."""
+    config = ctx.config
+    # the experimenter's switches on the admin site win over the config file's open/pilot
+    switches = admin_switches(session, config.slug, config_open=config.open,
+                             config_pilot=config.pilot)
+    if not switches.is_open:
+        raise StudyClosed("this study is not accepting participants at the moment")
+    recruitment = _recruitment(config, params)
+    external = (recruitment.get(config.recruitment.participant_id_param)
+                if config.recruitment.participant_id_param else None)
+    repo.lock_study(session, ctx.study_id)  # first write: assignments happen one at a time
+    if (external and not config.allow_repeat_participation
+            and repo.external_id_taken(session, config.slug, external)):
+        raise Forbidden("you have already taken part in this study", code="already_participated")
+    if (config.max_participants is not None
+            and repo.count_participants(session, config.slug) >= config.max_participants):
+        raise StudyClosed("this study is full", code="study_full")
+    _check_room(session, config, capacity)
+    cells = condition_orders(config.counterbalance, [c.id for c in config.conditions])
+    since = _now() - timedelta(minutes=config.active_cutoff_minutes)
+    repo.time_out_idle(session, config.slug, since, _now())
+    counts = repo.cell_counts(session, config.slug, since)
+    cell = min(range(len(cells)), key=lambda i: (counts.get(i, 0), i))
+    token = secrets.token_urlsafe(32)
+    public_id = secrets.token_hex(16)
+    rng = random.Random(zlib.crc32(public_id.encode()))
+    order = list(order_for(config.counterbalance, cells, cell, rng))
+    maps = list(map_order(config, rng))
+    participant = Participant(
+        public_id=public_id, token_hash=hash_token(token), code=_new_code(session),
+        study_id=ctx.study_id, study_slug=config.slug, external_id=external,
+        recruitment=recruitment, counterbalance_index=cell, condition_order=order,
+        map_order=maps, plan=build_plan(config, order, maps), page_index=0, status="started",
+        is_bot=is_bot, is_pilot=switches.is_pilot, user_agent=(user_agent or "")[:400] or None)
+    session.add(participant)
+    session.flush()
+    return participant, token
+
+
+BUSY_RETRY_S = 15
+
+
+def _check_room(session: Session, config: StudyConfig, capacity: int | None) -> None:
+    if capacity is None:
+        return
+    since = _now() - timedelta(seconds=config.capacity.active_window_s)
+    if repo.count_playing(session, config.slug, since) < capacity:
+        return
+    if config.capacity.when_full == "refuse":
+        raise StudyClosed("this study is full for now; please try again later",
+                          code="study_full_for_now", detail={"capacity": capacity})
+    raise StudyBusy("every place in this study is taken right now; you will be let in as "
+                    "soon as one frees up", detail={"retry_after_s": BUSY_RETRY_S,
+                                                    "capacity": capacity})
+
+
+def _recruitment(config: StudyConfig, params: Mapping[str, str]) -> dict[str, str]:
+    kept: dict[str, str] = {}
+    for name in config.recruitment.params:
+        value = params.get(name)
+        if value is None or value == "":
+            continue
+        if len(value) > MAX_PARAM_LENGTH or not value.isprintable():
+            raise InvalidRequest(f"recruitment parameter {name} is not a short printable text",
+                                 detail={name: "at most 128 printable characters"})
+        kept[name] = value
+    return kept
+
+
+def _new_code(session: Session) -> str:
+    while True:
+        code = "".join(secrets.choice(CODE_ALPHABET) for _ in range(8))
+        if not repo.code_taken(session, code):
+            return code
+
+
+# --- where the participant is ----------------------------------------------------------------
+def current_page(participant: Participant) -> Page:
+    plan = participant.plan
+    return dict(plan[min(participant.page_index, len(plan) - 1)])
+
+
+ENDED = ("declined", "withdrawn", "timed_out")
+
+
+def _check_active(participant: Participant) -> None:
+    if participant.status in ENDED:
+        raise Conflict("this participation has ended", code="participation_ended",
+                       detail={"status": participant.status})
+
+
+def expect(participant: Participant, kind: str) -> Page:
+    _check_active(participant)
+    page = current_page(participant)
+    if page["kind"] != kind:
+        raise Conflict(f"this is not the current step (the current step is {page['kind']})",
+                       code="wrong_page", detail={"current": page["kind"]})
+    return page
+
+
+def touch(participant: Participant) -> None:
+    participant.last_seen_at = _now()
+
+
+def page_payload(session: Session, ctx: StudyContext,
+                 participant: Participant) -> dict[str, Any]:
+    """The current page with what it needs to be shown (and nothing the participant may not
+    see). Arriving at a round page starts that round."""
+    page = current_page(participant)
+    kind = page["kind"]
+    body: dict[str, Any] = {"kind": kind, "status": participant.status,
+                            "progress": progress(participant.plan, participant.page_index),
+                            "participant_code": participant.code}
+    config = ctx.config
+    if kind == "consent":
+        body["consent_text"] = config.consent.text
+        body["title"] = config.title
+    elif kind == "questionnaire":
+        body["instrument"] = ctx.instruments[page["instrument"]].model_dump(mode="json")
+        body["context"] = page["context"]
+    elif kind == "round":
+        round_ = start_round(session, ctx, participant, page)
+        body["round_kind"] = page["round_kind"]
+        body["condition_label"] = config.condition(page["condition"]).label
+        body["board"] = game.board(round_)
+    elif kind == "ranking":
+        body["conditions"] = [{"id": c, "label": config.condition(c).label}
+                              for c in page["conditions"]]
+    elif kind == "complete":
+        body.update(completion(ctx, participant))
+    return body
+
+
+def completion(ctx: StudyContext, participant: Participant) -> dict[str, Any]:
+    config = ctx.config
+    template = config.completion.redirect_url
+    url = (template.format(completion_code=config.completion.code,
+                           participant_code=participant.code) if template else None)
+    return {"completion_code": config.completion.code, "redirect_url": url}
+
+
+# --- rounds --------------------------------------------------------------------------------
+def start_round(session: Session, ctx: StudyContext, participant: Participant,
+                page: Page) -> Round:
+    existing = repo.round_at(session, participant.id, page["round_index"])
+    if existing is not None:
+        return existing
+    condition = ctx.config.condition(page["condition"])
+    rules = asdict(ctx.config.round_params())
+    round_ = Round(
+        participant_id=participant.id, index=page["round_index"], kind=page["round_kind"],
+        main_index=page["main_index"], map_name=page["map"], condition_id=condition.id,
+        policy=condition.policy, style=condition.style,
+        policy_settings=condition.model_dump(mode="json"), rules=rules,
+        seed=zlib.crc32(f"{participant.public_id}:{page['round_index']}".encode()) & 0x7FFFFFFF,
+        world=game.initial_world(page["map"], rules), policy_state={})
+    session.add(round_)
+    session.flush()
+    if participant.status in ("started", "consented"):
+        participant.status = "playing"
+    return round_
+
+
+def round_for_participant(session: Session, participant: Participant, round_id: int) -> Round:
+    round_ = repo.round_by_id(session, round_id)
+    if round_ is None or round_.participant_id != participant.id:
+        raise NotFound("no such round for this participant")
+    return round_
+
+
+def begin_play(session: Session, participant: Participant, round_id: int, *, seq: int,
+               action: str, direction: str) -> game.PendingTurn | dict[str, Any]:
+    """Check a proposal (reads only): the pending turn for the robot, or the stored reply to a
+    repeated request (answered even after the round ended)."""
+    _check_active(participant)
+    round_ = round_for_participant(session, participant, round_id)
+    page = current_page(participant)
+    repeat = seq == round_.last_seq
+    if not repeat and (page["kind"] != "round" or page["round_index"] != round_.index):
+        raise Conflict("this round is not the current step", code="wrong_page",
+                       detail={"current": page["kind"]})
+    pending = game.begin_turn(round_, seq=seq, action=action, direction=direction)
+    if isinstance(pending, game.PendingTurn):
+        return pending
+    return game.stored_reply(session, round_.id, pending)
+
+
+def finish_play(session: Session, pending: game.PendingTurn, decision: DecisionResult, *,
+                client_rt_ms: float | None) -> dict[str, Any]:
+    """Write the turn the robot has answered for the participant ``begin_play`` checked; one
+    who withdrew or timed out meanwhile is refused, and nothing is written."""
+    reply = game.finish_turn(session, pending, decision, client_rt_ms=client_rt_ms)
+    if not repo.touch_if_active(session, pending.participant_id, _now(), ENDED):
+        raise Conflict("this participation has ended", code="participation_ended")  # rolls back
+    return reply
+
+
+# --- page actions ---------------------------------------------------------------------------
+def _advance(session: Session, participant: Participant) -> None:
+    """Go to the next page; the guarded update makes a duplicate submission a conflict, and it
+    runs before anything else is written."""
+    new = min(participant.page_index + 1, len(participant.plan) - 1)
+    if not repo.claim_page(session, participant.id, expected=participant.page_index, new=new):
+        raise Conflict("this step was already submitted", code="wrong_page",
+                       detail={"current": "changed"})
+    participant.page_index = new
+    kind = current_page(participant)["kind"]
+    if kind == "ranking":
+        participant.status = "post_study"
+    elif kind == "complete" and participant.status != "completed":
+        participant.status = "completed"
+        participant.completed_at = _now()
+
+
+def consent(session: Session, participant: Participant, agree: bool) -> None:
+    expect(participant, "consent")
+    touch(participant)
+    if not agree:  # nothing else is kept: the external id stays only to refuse a second entry
+        participant.status = "declined"
+        participant.recruitment = {}
+        participant.user_agent = None
+        participant.ended_at = _now()
+        return
+    _advance(session, participant)
+    participant.status = "consented"
+    participant.consented_at = _now()
+
+
+def submit_questionnaire(session: Session, ctx: StudyContext, participant: Participant,
+                         instrument_id: str, answers: Mapping[str, Any]) -> None:
+    page = expect(participant, "questionnaire")
+    if page["instrument"] != instrument_id:
+        raise Conflict(f"the current questionnaire is {page['instrument']}", code="wrong_page",
+                       detail={"current": "questionnaire", "instrument": page["instrument"]})
+    valid = validate_answers(ctx.instruments[instrument_id], answers)
+    touch(participant)
+    _advance(session, participant)
+    repo.add_answers(session, (
+        QuestionnaireResponse(participant_id=participant.id, instrument=instrument_id,
+                              context=page["context"], round_index=page["round_index"],
+                              item_id=item, value=answer.raw, numeric=answer.numeric,
+                              scored=answer.scored)
+        for item, answer in valid.items()))
+
+
+def continue_(session: Session, participant: Participant) -> None:
+    """Leave the instructions, or a round whose summary the participant has seen."""
+    _check_active(participant)
+    page = current_page(participant)
+    if page["kind"] == "instructions":
+        expect(participant, "instructions")
+    elif page["kind"] == "round":
+        expect(participant, "round")
+        round_ = repo.round_at(session, participant.id, page["round_index"])
+        if round_ is None or round_.status != "finished":
+            raise Conflict("the round is not finished yet", code="round_not_finished")
+    else:
+        raise Conflict(f"the current step ({page['kind']}) needs its own answer",
+                       code="wrong_page", detail={"current": page["kind"]})
+    touch(participant)
+    _advance(session, participant)
+
+
+def submit_ranking(session: Session, participant: Participant, ranking: list[str]) -> None:
+    page = expect(participant, "ranking")
+    ordered = validate_ranking(ranking, page["conditions"])
+    touch(participant)
+    _advance(session, participant)
+    repo.add_answers(session, (
+        QuestionnaireResponse(participant_id=participant.id, instrument="ranking",
+                              context="post_study", round_index=None, item_id=condition,
+                              value=str(rank), numeric=float(rank), scored=float(rank))
+        for rank, condition in enumerate(ordered, start=1)))
+
+
+def withdraw(participant: Participant) -> None:
+    if participant.status == "completed" or participant.status in ENDED:
+        raise Conflict("this participation has already ended", code="participation_ended")
+    participant.status = "withdrawn"
+    participant.ended_at = _now()
+
+
+def log_event(session: Session, participant: Participant, kind: str, page: str | None,
+              detail: Mapping[str, Any], client_time: datetime | None) -> None:
+    if kind not in EVENT_KINDS:
+        raise InvalidRequest(f"event kind must be one of {', '.join(EVENT_KINDS)}")
+    touch(participant)
+    repo.add_event(session, Event(participant_id=participant.id, kind=kind, page=page,
+                                  detail=dict(detail), client_time=client_time))
