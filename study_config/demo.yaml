@@ -16,6 +16,7 @@ allow_repeat_participation: false
 recruitment:
   params: [PROLIFIC_PID, STUDY_ID, SESSION_ID]
   participant_id_param: PROLIFIC_PID
+  platform: link   # a plain link: the end pages need nothing done elsewhere
 
 completion:
   code: "DEMO2024"
@@ -25,7 +26,8 @@ consent:
   text: |
     This is a demonstration of a research study on how people work with robot helpers.
     You will play a few short rounds of a grid game and answer a few questions. Your answers
-    and moves are stored without your name. You can stop at any time by closing the page.
+    and moves are stored without your name. You can stop at any time ("Stop and withdraw" at
+    the bottom of every page).
 
     By continuing you confirm that you are at least 18 years old and agree to take part.
 

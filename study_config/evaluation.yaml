@@ -35,10 +35,20 @@ allow_repeat_participation: false
 recruitment:
   params: [PROLIFIC_PID, STUDY_ID, SESSION_ID]
   participant_id_param: PROLIFIC_PID
+  platform: prolific   # the end pages tell participants what to do on Prolific
 
 completion:
   code: "EVAL24"   # replace with the recruitment platform's completion code
   redirect_url: "https://app.prolific.com/submissions/complete?cc={completion_code}"
+
+# How the other ends are shown. On Prolific a participant who does not consent gets a code
+# of its own (create a "no consent" completion code there and put it here), so that the
+# submission can be returned without a message; someone who withdraws or times out is asked
+# to return the submission.
+outcomes:
+  declined:
+    code: "NOCONSENT"   # replace with the study's no-consent code on Prolific
+    redirect_url: "https://app.prolific.com/submissions/complete?cc={completion_code}"
 
 consent:
   text: |
@@ -46,8 +56,9 @@ consent:
     step in while they make decisions. You will play rounds of a grid game in which you steer
     a robot to a goal, and answer questionnaires about yourself and about each robot.
 
-    Taking part is voluntary. You may stop at any time by closing the page; data from
-    unfinished sessions is kept only as an incomplete record. Your moves and answers are
+    Taking part is voluntary. You may stop at any time: with "Stop and withdraw" at the
+    bottom of every page you can also choose to have what you did deleted; if you simply
+    close the page, it is kept only as an incomplete record. Your moves and answers are
     stored under a random code, never with your name. The results will be published only in
     aggregate form.
 

@@ -19,6 +19,7 @@ from backend.db.models import Participant
 from backend.study.definitions import StudyConfig
 from backend.study.errors import StudyBusy, StudyError
 from backend.study.participation import flow
+from backend.study.participation.outcomes import end_page
 
 FRONTEND = Path(__file__).resolve().parent.parent.parent / "frontend"
 templates = Jinja2Templates(directory=FRONTEND / "templates")
@@ -80,10 +81,14 @@ def _enter(slug: str, request: Request, params: dict[str, str]) -> Response:
     if ctx is None:
         return _error(request, "Study not found", "This study link is not valid.", 404)
     with state.sessions() as session:
+        current = _participant(request, session)
+        if current is not None and current.study_slug == slug:
+            # an old welcome page (Back, a second tab): this browser is already taking part
+            return RedirectResponse("/play", status_code=303)
         try:
-            _, token = flow.enter(session, ctx, params,
-                                  user_agent=request.headers.get("user-agent"),
-                                  capacity=state.capacity_of(slug))
+            token = flow.enter(session, ctx, params,
+                               user_agent=request.headers.get("user-agent"),
+                               capacity=state.capacity_of(slug)).token
             session.commit()
         except StudyBusy as error:
             session.rollback()
@@ -115,27 +120,62 @@ def resume(token: str, request: Request) -> Response:
     return response
 
 
+NO_SESSION = ("No study session", "We could not find your study session. Please open the "
+              "study link you were given again: if you had started, you will continue where "
+              "you left off.")
+
+
 @router.get("/play", response_class=HTMLResponse)
 def play(request: Request, session: DbSession) -> Response:
     participant = _participant(request, session)
     if participant is None:
-        return _error(request, "No study session", "We could not find your study session. "
-                      "Please open the study link you were given again.", 403)
-    if participant.status in flow.ENDED:
-        return templates.TemplateResponse(request, "message.html", {
-            "title": "Thank you", "message": _ended_message(participant.status)})
+        return _error(request, *NO_SESSION, 403)
     ctx = study_of(request, participant)
+    if participant.status in flow.ENDED:
+        return templates.TemplateResponse(request, "end.html", {
+            "study": ctx.config, "end": end_page(ctx.config, participant)})
     flow.touch(participant)
     page = flow.page_payload(session, ctx, participant)
     return templates.TemplateResponse(request, TEMPLATES[page["kind"]], {
-        "study": ctx.config, "page": page, "progress": page["progress"]})
+        "study": ctx.config, "page": page, "progress": page["progress"],
+        "resume_url": _resume_url(request), "can_withdraw": page["kind"] != "complete"})
 
 
-def _ended_message(status: str) -> str:
-    return {
-        "declined": "You chose not to take part. Nothing else about you has been stored. "
-                    "You can close this page.",
-        "withdrawn": "You have withdrawn from the study. You can close this page.",
-        "timed_out": "This session was inactive for too long and has ended. "
-                     "You can close this page.",
-    }.get(status, "This study session has ended.")
+def _resume_url(request: Request) -> str | None:
+    """This browser's way back to its current step (its session token is the key)."""
+    token = request.cookies.get(_state(request).settings.cookie_name)
+    return str(request.url_for("resume", token=token)) if token else None
+
+
+@router.get("/withdraw", response_class=HTMLResponse)
+def withdraw_page(request: Request, session: DbSession) -> Response:
+    """Asks before withdrawing, and whether to delete what was recorded."""
+    participant = _participant(request, session)
+    if participant is None:
+        return _error(request, *NO_SESSION, 403)
+    if participant.status == "completed" or participant.status in flow.ENDED:
+        return RedirectResponse("/play", status_code=303)
+    return templates.TemplateResponse(request, "withdraw.html", {
+        "study": study_of(request, participant).config})
+
+
+@router.post("/withdraw")
+async def withdraw(request: Request) -> Response:
+    form = await request.form()
+    choice = form.get("choice")
+    if choice not in ("keep", "delete"):
+        return _error(request, "Please choose", "Choose whether to keep or delete what you have "
+                      "done so far, then press the button again.", 400)
+    return await run_in_threadpool(_withdraw, request, choice == "delete")
+
+
+def _withdraw(request: Request, delete_data: bool) -> Response:
+    state = _state(request)
+    with state.sessions() as session:
+        participant = _participant(request, session)
+        if participant is None:
+            return _error(request, *NO_SESSION, 403)
+        if participant.status != "completed" and participant.status not in flow.ENDED:
+            flow.withdraw(participant, session, delete_data=delete_data)
+            session.commit()
+    return RedirectResponse("/play", status_code=303)

@@ -51,19 +51,23 @@ async def study_info(slug: str, request: Request) -> schemas.StudyInfo:
              status_code=201, tags=["participant"])
 async def enter(slug: str, body: schemas.EntryRequest, request: Request,
                 response: Response) -> schemas.EntryResponse:
-    """Join a study: assigns a counterbalance cell and returns the participant's token."""
+    """Join a study: assigns a counterbalance cell and returns the participant's token. A
+    recruitment id seen before gives that participation back (200, ``resumed: true``) under
+    a fresh token, at its current step."""
     ctx = _context(request, slug)
 
     def work(session: Session) -> schemas.EntryResponse:
-        participant, token = flow.enter(session, ctx, body.recruitment,
-                                        user_agent=request.headers.get("user-agent"),
-                                        is_bot=body.bot,
-                                        capacity=_state(request).capacity_of(slug))
+        entry = flow.enter(session, ctx, body.recruitment,
+                           user_agent=request.headers.get("user-agent"), is_bot=body.bot,
+                           capacity=_state(request).capacity_of(slug))
         session.commit()  # assignment is serialised: end its write turn before the page
-        set_session_cookie(request, response, token)
-        return schemas.EntryResponse(token=token, participant_code=participant.code,
-                                     resume_url=str(request.url_for("resume", token=token)),
-                                     page=_page(request, session, participant))
+        set_session_cookie(request, response, entry.token)
+        if entry.resumed:
+            response.status_code = 200
+        return schemas.EntryResponse(
+            token=entry.token, participant_code=entry.participant.code, resumed=entry.resumed,
+            resume_url=str(request.url_for("resume", token=entry.token)),
+            page=_page(request, session, entry.participant))
     return await in_transaction(request, work)
 
 
@@ -113,10 +117,14 @@ async def ranking(body: schemas.RankingRequest, request: Request) -> dict[str, A
 
 
 @router.post("/api/v1/me/withdraw", tags=["participant"])
-async def withdraw(request: Request) -> dict[str, str]:
-    def work(_: Session, participant: Participant) -> dict[str, str]:
-        flow.withdraw(participant)
-        return {"status": participant.status}
+async def withdraw(request: Request,
+                   body: schemas.WithdrawRequest | None = None) -> dict[str, Any]:
+    """Stop taking part; ``{"delete_data": true}`` also deletes every answer, move and event."""
+    delete_data = body.delete_data if body is not None else False
+
+    def work(session: Session, participant: Participant) -> dict[str, Any]:
+        deleted = flow.withdraw(participant, session, delete_data=delete_data)
+        return {"status": participant.status, **({"deleted": deleted} if delete_data else {})}
     return await as_participant(request, work)
 
 

@@ -22,11 +22,17 @@ class EntryResponse(BaseModel):
     token: str = Field(description="also set as an HttpOnly cookie; send as a Bearer token")
     participant_code: str
     resume_url: str
+    resumed: bool = Field(default=False, description="true: an earlier participation with the "
+                          "same recruitment id, given back at its current step")
     page: dict[str, Any]
 
 
 class ConsentRequest(Strict):
     agree: bool
+
+
+class WithdrawRequest(Strict):
+    delete_data: bool = Field(default=False, strict=True)
 
 
 class AnswersRequest(Strict):

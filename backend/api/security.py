@@ -59,8 +59,11 @@ class SecurityHeaders:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        extra = ((b"content-security-policy", policy_for(str(scope.get("path", ""))).encode()),
-                 *COMMON_HEADERS)
+        path = str(scope.get("path", ""))
+        extra = ((b"content-security-policy", policy_for(path).encode()), *COMMON_HEADERS,
+                 # a participant's pages and answers are never kept by the browser: Back or
+                 # a restored tab asks the server again, which shows the current step
+                 *(() if path.startswith("/static/") else ((b"cache-control", b"no-store"),)))
 
         async def send_with_headers(message: Message) -> None:
             if message["type"] == "http.response.start":

@@ -6,7 +6,7 @@ from collections.abc import Iterable, Sequence
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import func, or_, select, update
+from sqlalchemy import CursorResult, delete, func, or_, select, update
 from sqlalchemy.orm import Session
 
 from backend.db.models import Event, Participant, QuestionnaireResponse, Round, Step, Study
@@ -67,6 +67,15 @@ def count_playing(session: Session, study_slug: str, since: datetime) -> int:
     return int(session.scalar(select(func.count()).select_from(Participant).where(
         Participant.study_slug == study_slug, Participant.status.in_(ACTIVE_STATUSES),
         Participant.last_seen_at >= since)) or 0)
+
+
+def participant_by_external_id(session: Session, study_slug: str,
+                               external_id: str) -> Participant | None:
+    """The study's earliest participant with this recruitment id (one per id unless repeats
+    are allowed)."""
+    return session.scalars(select(Participant).where(
+        Participant.study_slug == study_slug, Participant.external_id == external_id)
+        .order_by(Participant.id).limit(1)).first()
 
 
 def external_id_taken(session: Session, study_slug: str, external_id: str) -> bool:
@@ -160,3 +169,21 @@ def add_event(session: Session, event: Event) -> None:
 def events_of(session: Session, participant_id: int) -> Sequence[Event]:
     return session.scalars(select(Event).where(Event.participant_id == participant_id)
                            .order_by(Event.id)).all()
+
+
+def delete_participant_data(session: Session, participant_id: int) -> dict[str, int]:
+    """Every answer, round, move and event of one participant (the participant's row stays,
+    so the study still knows the place was taken); how many rows of each went."""
+    rounds = select(Round.id).where(Round.participant_id == participant_id)
+    statements = {
+        "steps": delete(Step).where(Step.round_id.in_(rounds)),
+        "rounds": delete(Round).where(Round.participant_id == participant_id),
+        "answers": delete(QuestionnaireResponse).where(
+            QuestionnaireResponse.participant_id == participant_id),
+        "events": delete(Event).where(Event.participant_id == participant_id),
+    }
+    counts = {}
+    for name, statement in statements.items():  # steps before their rounds
+        result = session.execute(statement)
+        counts[name] = result.rowcount if isinstance(result, CursorResult) else 0
+    return counts

@@ -35,6 +35,7 @@ def test_closing_a_study_refuses_new_entries_and_reopening_works(client: TestCli
     assert refused.status_code == 403
     assert refused.json()["error"] == "study_closed"
     assert set(refused.json()) == {"error", "message", "detail"}
+    client.cookies.delete("study_session")  # a newcomer (this browser takes part already)
     page = client.post("/study/demo/start", data={})
     assert page.status_code == 403 and "not accepting participants" in page.text
     client.post("/admin/studies/demo/recruitment", data={"state": "open", "csrf_token": csrf})

@@ -86,8 +86,10 @@ def test_admin_pages_are_not_cached_or_framed(client: TestClient) -> None:
         reply = client.get(path, follow_redirects=False)
         assert reply.headers["cache-control"] == "no-store", path
         assert reply.headers["x-frame-options"] == "DENY", path
-    # participant pages keep their own caching (only admin pages are no-store)
-    assert "no-store" not in client.get("/study/demo").headers.get("cache-control", "")
+    # participant pages are never kept either (Back asks the server for the current step,
+    # issue 17); only the static files may be cached
+    assert client.get("/study/demo").headers["cache-control"] == "no-store"
+    assert "no-store" not in client.get("/static/css/app.css").headers.get("cache-control", "")
 
 
 # --- sessions -------------------------------------------------------------------------------

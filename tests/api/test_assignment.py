@@ -50,14 +50,14 @@ def test_abandoned_participants_free_their_cell(client: TestClient) -> None:
     state = client.app.state.study  # type: ignore[attr-defined]
     ctx = state.studies["demo"]
     with state.sessions.begin() as session:
-        first, _ = flow.enter(session, ctx, {}, user_agent=None)
+        first = flow.enter(session, ctx, {}, user_agent=None).participant
         first_cell = first.counterbalance_index
     with state.sessions.begin() as session:  # the first one walked away long ago
         session.execute(update(Participant).values(
             last_seen_at=datetime.now(UTC) - timedelta(minutes=ctx.config.active_cutoff_minutes
                                                        + 5)))
     with state.sessions.begin() as session:
-        second, _ = flow.enter(session, ctx, {}, user_agent=None)
+        second = flow.enter(session, ctx, {}, user_agent=None).participant
         assert second.counterbalance_index == first_cell
 
 

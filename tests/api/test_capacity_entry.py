@@ -51,6 +51,7 @@ def test_a_newcomer_beyond_capacity_waits_or_is_refused_and_nothing_is_written(
         assert second.status_code == 503 and second.json()["error"] == "study_busy"
         assert second.headers["Retry-After"] == "15"
         assert second.json()["detail"] == {"retry_after_s": 15, "capacity": 1}
+        client.cookies.delete("study_session")  # a newcomer (this browser takes part)
         page = client.post("/study/demo/start", data={"PROLIFIC_PID": "p2"})
         assert page.status_code == 503 and 'id="holding-form"' in page.text
         assert 'name="PROLIFIC_PID" value="p2"' in page.text  # tries again as the same person

@@ -9,7 +9,7 @@ from fastapi.testclient import TestClient
 from sqlalchemy import func, select
 
 from backend.api.app import create_app
-from backend.db.models import Participant, QuestionnaireResponse, Round, Step
+from backend.db.models import Event, Participant, QuestionnaireResponse, Round, Step
 from backend.domain import Game, RoundParams, WorldState
 from backend.domain.grid import cells_of
 from backend.settings import Settings
@@ -149,13 +149,51 @@ def test_declining_consent_ends_politely_and_keeps_nothing_else(client: TestClie
     assert later.status_code == 409 and later.json()["error"] == "participation_ended"
 
 
-def test_a_second_participation_with_the_same_id_is_refused(client: TestClient) -> None:
-    _enter(client, PROLIFIC_PID="same-person")
+def test_the_same_recruitment_id_again_resumes_the_first_participation(
+        client: TestClient) -> None:
+    first = _enter(client, PROLIFIC_PID="same-person")
+    client.post("/api/v1/me/consent", json={"agree": True}, headers=first)
+    step = client.get("/api/v1/me", headers=first).json()
     again = client.post("/api/v1/studies/demo/participants",
                         json={"recruitment": {"PROLIFIC_PID": "same-person"}})
-    assert again.status_code == 403 and again.json()["error"] == "already_participated"
+    assert again.status_code == 200 and again.json()["resumed"] is True
+    second = {"Authorization": f"Bearer {again.json()['token']}"}
+    assert again.json()["page"]["kind"] == step["kind"] != "consent"  # where they were
+    assert client.get("/api/v1/me", headers=second).json()["kind"] == step["kind"]
+    # the older session ends: the recruitment id is the key, one browser at a time
+    assert client.get("/api/v1/me", headers=first).status_code == 403
     with sessions(client)() as session:
         assert session.scalar(select(func.count()).select_from(Participant)) == 1
+    # a finished participation is recognised too: the same person sees their end
+    client.post("/api/v1/me/withdraw", headers=second)
+    ended = client.post("/api/v1/studies/demo/participants",
+                        json={"recruitment": {"PROLIFIC_PID": "same-person"}})
+    assert ended.status_code == 200 and ended.json()["resumed"] is True
+    with sessions(client)() as session:
+        assert session.scalar(select(func.count()).select_from(Participant)) == 1
+
+
+def test_withdrawing_with_deletion_removes_every_answer_move_and_event(
+        client: TestClient) -> None:
+    headers = _enter(client, PROLIFIC_PID="leaver", SESSION_ID="s1")
+    board = _to_first_round(client, headers)["board"]
+    assert _move(client, headers, board, 1).status_code == 200
+    client.post("/api/v1/me/events", json={"kind": "page_shown", "page": "round"},
+                headers=headers)
+    refused = client.post("/api/v1/me/withdraw", json={"delete_data": "yes"}, headers=headers)
+    assert refused.status_code == 422  # a strict choice: "yes" deletes nothing
+    with sessions(client)() as session:
+        assert session.scalar(select(func.count()).select_from(Step)) >= 1
+        assert session.scalars(select(Participant)).one().status != "withdrawn"
+    reply = client.post("/api/v1/me/withdraw", json={"delete_data": True}, headers=headers)
+    assert reply.status_code == 200 and reply.json()["status"] == "withdrawn"
+    assert reply.json()["deleted"]["steps"] >= 1 and reply.json()["deleted"]["rounds"] >= 1
+    with sessions(client)() as session:
+        for table in (Step, Round, QuestionnaireResponse, Event):
+            assert session.scalar(select(func.count()).select_from(table)) == 0, table
+        participant = session.scalars(select(Participant)).one()
+        assert participant.status == "withdrawn" and participant.recruitment == {}
+        assert participant.external_id == "leaver"  # still recognised, not a new place
 
 
 def test_a_restart_resumes_mid_round_exactly(settings: Settings) -> None:

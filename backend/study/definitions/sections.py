@@ -31,7 +31,10 @@ INTERVENTION_STYLES = ("interrupt", "take_control", "interrupt_explain", "take_c
 PolicyName = Literal["no_assist", "heuristic", "bayes_pomcp", "adv_bayes_pomcp", "pomcp"]
 StyleName = Literal["no_assist", "interrupt", "take_control", "interrupt_explain",
                     "take_control_explain"]
-REDIRECT_PLACEHOLDERS = frozenset({"completion_code", "participant_code"})
+REDIRECT_PLACEHOLDERS = frozenset({"completion_code", "participant_code", "recruitment_id"})
+Platform = Literal["prolific", "sona", "link"]
+# the ways a participation ends, each with its own page, code and redirect (``outcomes:``)
+OUTCOMES = ("completed", "declined", "withdrew", "timed_out")
 
 Slug = Annotated[str, Field(pattern=r"^[a-z0-9_-]+$", max_length=64,
                             description="lower-case letters, digits, '-' and '_'")]
@@ -50,6 +53,8 @@ class RecruitmentConfig(_Frozen):
     params: tuple[Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+$",
                                        description="a query parameter name")], ...] = ()
     participant_id_param: str | None = None  # identifies a person across visits
+    # where participants come from: the end pages tell them what to do there
+    platform: Platform = "link"
 
     @model_validator(mode="after")
     def _id_param_is_captured(self) -> Self:
@@ -75,12 +80,44 @@ class CompletionConfig(_Frozen):
             raise rules_error(problems)
         return self
 
-    def redirect_for(self, participant_code: str) -> str | None:
+    def redirect_for(self, participant_code: str, recruitment_id: str | None = None) -> str | None:
         """The finished participant's redirect address, placeholders filled and URL-quoted."""
-        if self.redirect_url is None:
-            return None
-        return self.redirect_url.format(completion_code=quote(self.code, safe=""),
-                                        participant_code=quote(participant_code, safe=""))
+        return _fill(self.redirect_url, self.code, participant_code, recruitment_id)
+
+
+class OutcomeConfig(_Frozen):
+    """One way a participation ends: the code to show (and to send back), where to send the
+    participant, and the end page's text (default: what to do on the study's platform)."""
+
+    code: Annotated[str, Field(pattern=r"^[A-Za-z0-9_-]+$", max_length=64)] | None = None
+    redirect_url: str | None = None
+    message: Annotated[str, Field(min_length=1, max_length=2000)] | None = None
+
+    @model_validator(mode="after")
+    def _redirect_placeholders(self) -> Self:
+        if self.redirect_url is not None and (problems := _redirect_problems(self.redirect_url)):
+            raise rules_error(problems)
+        return self
+
+    def redirect_for(self, participant_code: str, recruitment_id: str | None = None) -> str | None:
+        return _fill(self.redirect_url, self.code or "", participant_code, recruitment_id)
+
+
+class OutcomesConfig(_Frozen):
+    """The ends other than completion (which is the ``completion`` block)."""
+
+    declined: OutcomeConfig = Field(default_factory=OutcomeConfig)
+    withdrew: OutcomeConfig = Field(default_factory=OutcomeConfig)
+    timed_out: OutcomeConfig = Field(default_factory=OutcomeConfig)
+
+
+def _fill(template: str | None, code: str, participant_code: str,
+          recruitment_id: str | None) -> str | None:
+    if template is None:
+        return None
+    return template.format(completion_code=quote(code, safe=""),
+                           participant_code=quote(participant_code, safe=""),
+                           recruitment_id=quote(recruitment_id or "", safe=""))
 
 
 def _redirect_problems(url: str) -> list[Problem]:
@@ -98,7 +135,8 @@ def _redirect_problems(url: str) -> list[Problem]:
     for name, spec, conv in fields:
         if name not in REDIRECT_PLACEHOLDERS or spec or conv:
             problems.append(Problem(where, f"placeholder {{{name}}} is not supported",
-                                    "use only {completion_code} and {participant_code}"))
+                                    "use only {completion_code}, {participant_code} and "
+                                    "{recruitment_id}"))
     return problems
 
 

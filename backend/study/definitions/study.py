@@ -30,6 +30,8 @@ from backend.study.definitions.sections import (
     ConsentConfig,
     MapsConfig,
     Name,
+    OutcomeConfig,
+    OutcomesConfig,
     QuestionnairesConfig,
     RecruitmentConfig,
     RulesConfig,
@@ -52,6 +54,7 @@ class StudyConfig(_Frozen):
     allow_repeat_participation: bool = False
     recruitment: RecruitmentConfig = Field(default_factory=RecruitmentConfig)
     completion: CompletionConfig
+    outcomes: OutcomesConfig = Field(default_factory=OutcomesConfig)
     consent: ConsentConfig
     rules: RulesConfig = Field(default_factory=RulesConfig)
     conditions: tuple[ConditionConfig, ...] = Field(min_length=1)
@@ -107,6 +110,12 @@ class StudyConfig(_Frozen):
     def resolve_condition(self, ref: str | ConditionConfig) -> ConditionConfig:
         """The condition a demo/practice round refers to (a declared id or an inline one)."""
         return ref if isinstance(ref, ConditionConfig) else self.condition(ref)
+
+    def outcome(self, name: str) -> CompletionConfig | OutcomeConfig:
+        """How the participation ending as ``name`` (one of ``OUTCOMES``) is shown."""
+        if name == "completed":
+            return self.completion
+        return getattr(self.outcomes, name)  # type: ignore[no-any-return]
 
     def round_params(self) -> RoundParams:
         return self.rules.to_round_params()

@@ -31,7 +31,6 @@ from backend.study.definitions.plan import Page, build_plan, progress
 from backend.study.definitions.study import map_order
 from backend.study.errors import (
     Conflict,
-    Forbidden,
     InvalidRequest,
     NotFound,
     StudyBusy,
@@ -63,10 +62,18 @@ def _now() -> datetime:
 
 
 # --- entry ----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Entry:
+    participant: Participant
+    token: str
+    resumed: bool = False  # an earlier participation given back (same recruitment id)
+
+
 def enter(session: Session, ctx: StudyContext, params: Mapping[str, str], *,
           user_agent: str | None, is_bot: bool = False,
-          capacity: int | None = None) -> tuple[Participant, str]:
+          capacity: int | None = None) -> Entry:
     """Create a participant in the least-filled counterbalance cell; returns it and its token.
+    A recruitment id seen before (and repeats not allowed) gives that participation back.
     ``capacity`` (how many may play at once; None: no limit known) turns a newcomer beyond it
     away for now, as the study's ``capacity.when_full`` says."""
     config = ctx.config
@@ -79,9 +86,10 @@ def enter(session: Session, ctx: StudyContext, params: Mapping[str, str], *,
     external = (recruitment.get(config.recruitment.participant_id_param)
                 if config.recruitment.participant_id_param else None)
     repo.lock_study(session, ctx.study_id)  # first write: assignments happen one at a time
-    if (external and not config.allow_repeat_participation
-            and repo.external_id_taken(session, config.slug, external)):
-        raise Forbidden("you have already taken part in this study", code="already_participated")
+    if external and not config.allow_repeat_participation:
+        returning = repo.participant_by_external_id(session, config.slug, external)
+        if returning is not None:
+            return Entry(returning, resume_session(returning), resumed=True)
     if (config.max_participants is not None
             and repo.count_participants(session, config.slug) >= config.max_participants):
         raise StudyClosed("this study is full", code="study_full")
@@ -104,7 +112,18 @@ def enter(session: Session, ctx: StudyContext, params: Mapping[str, str], *,
         is_bot=is_bot, is_pilot=switches.is_pilot, user_agent=(user_agent or "")[:400] or None)
     session.add(participant)
     session.flush()
-    return participant, token
+    return Entry(participant, token)
+
+
+def resume_session(participant: Participant) -> str:
+    """A returning participant (same recruitment id, another browser or lost cookies) gets
+    their own participation back, at their current step (or their end page), under a fresh
+    session token: the recruitment id is the key, and the older browser's session ends."""
+    token = secrets.token_urlsafe(32)
+    participant.token_hash = hash_token(token)
+    if participant.status not in ENDED and participant.status != "completed":
+        touch(participant)
+    return token
 
 
 BUSY_RETRY_S = 15
@@ -202,11 +221,9 @@ def page_payload(session: Session, ctx: StudyContext,
 
 
 def completion(ctx: StudyContext, participant: Participant) -> dict[str, Any]:
-    config = ctx.config
-    template = config.completion.redirect_url
-    url = (template.format(completion_code=config.completion.code,
-                           participant_code=participant.code) if template else None)
-    return {"completion_code": config.completion.code, "redirect_url": url}
+    completed = ctx.config.completion
+    return {"completion_code": completed.code,
+            "redirect_url": completed.redirect_for(participant.code, participant.external_id)}
 
 
 # --- rounds --------------------------------------------------------------------------------
@@ -343,11 +360,23 @@ def submit_ranking(session: Session, participant: Participant, ranking: list[str
         for rank, condition in enumerate(ordered, start=1)))
 
 
-def withdraw(participant: Participant) -> None:
+def withdraw(participant: Participant, session: Session | None = None, *,
+             delete_data: bool = False) -> dict[str, int]:
+    """End the participation at the participant's request. ``delete_data`` also removes
+    every answer, move and event and the recruitment parameters and browser kept with them;
+    the recruitment id stays, so that the person is recognised (not given a new place) and
+    the recruitment platform can be told. Returns what was deleted."""
     if participant.status == "completed" or participant.status in ENDED:
         raise Conflict("this participation has already ended", code="participation_ended")
     participant.status = "withdrawn"
     participant.ended_at = _now()
+    if not delete_data:
+        return {}
+    if session is None:
+        raise ValueError("deleting a participant's data needs the session")
+    deleted = repo.delete_participant_data(session, participant.id)
+    participant.recruitment, participant.user_agent = {}, None
+    return deleted
 
 
 def log_event(session: Session, participant: Participant, kind: str, page: str | None,
