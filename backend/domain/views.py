@@ -2,6 +2,11 @@
 
 Human models, robot policies and the participant's browser all receive one of these, never the
 ``GridMap``: the hidden slippery cells cannot leak through a view.
+
+The human's legal actions leave out the sensor checks that could tell them nothing: a check of a
+hole, the start or the goal (the public map shows what they are) or of a cell whose truth they
+already know (walked on, fallen into or checked before). What counts as known is the human's own
+board, never the truth, so a refused check reveals nothing hidden.
 """
 
 from __future__ import annotations
@@ -41,6 +46,17 @@ class HumanView:
     def was_intervened(self) -> bool:
         return self.last_robot.intervenes
 
+    @property
+    def known_slippery(self) -> int:
+        """Ice the human knows for sure is slippery (the sensor showed it, or they fell in)."""
+        return self.revealed & self.believed_slippery & ~self.layout.holes
+
+    @property
+    def checked_safe(self) -> int:
+        """Ice the sensor showed safe and the team has not walked on (walking on a cell is the
+        other way its safety becomes known; falls reveal only slippery cells)."""
+        return self.revealed & ~self.believed_slippery & ~self.layout.holes & ~self.visited
+
 
 @dataclass(frozen=True)
 class RobotView:
@@ -67,6 +83,43 @@ class RobotView:
         return self.layout.holes | self.believed_slippery
 
 
+# why the sensor could tell the human nothing about a cell, as a code and in words
+SENSOR_KNOWN = {
+    "hole": "it is a hole",
+    "start": "it is the start",
+    "goal": "it is the goal",
+    "visited": "you have already been on it",
+    "known": "you already know whether it is slippery",
+}
+
+
+def sensor_known_reason(layout: Layout, revealed: int, visited: int, cell: int) -> str | None:
+    """Why a sensor check of ``cell`` could tell the human nothing (a ``SENSOR_KNOWN`` code),
+    or None when it can tell them something. Decided from the public layout and the cells
+    whose truth the human already knows: never from whether the cell is really slippery."""
+    if cell < 0:
+        return None  # off the map: the rules refuse that, not this check
+    if layout.holes >> cell & 1:
+        return "hole"
+    if cell == layout.start:
+        return "start"
+    if cell == layout.goal:
+        return "goal"
+    if visited >> cell & 1:
+        return "visited"
+    if revealed >> cell & 1:
+        return "known"
+    return None
+
+
+def informative_actions(game: Game, s: WorldState) -> tuple[HumanAction, ...]:
+    """The legal human actions without the sensor checks that could tell the human nothing."""
+    step = game.layout.step_table[s.pos]
+    return tuple(a for a in game.legal_human_actions(s) if not a.is_detect
+                 or sensor_known_reason(game.layout, s.revealed, s.visited,
+                                        step[a.direction]) is None)
+
+
 def human_view(game: Game, s: WorldState) -> HumanView:
     return HumanView(
         layout=game.layout,
@@ -79,7 +132,7 @@ def human_view(game: Game, s: WorldState) -> HumanView:
         falls=s.falls,
         detections=s.detections,
         sensor_left=game.sensor_left(s),
-        legal_actions=game.legal_human_actions(s),
+        legal_actions=informative_actions(game, s),
         last_human=HumanAction(s.prev_human) if s.prev_human >= 0 else None,
         last_robot=RobotAction(s.prev_robot),
         last_robot_direction=Direction(s.prev_robot_dir) if s.prev_robot_dir >= 0 else None,

@@ -31,7 +31,7 @@ from backend.domain.explanations import Fall, turn_notice
 from backend.domain.grid import Direction, Layout, cells_of
 from backend.domain.rules import Game, WorldState
 from backend.domain.turns import TurnOutcome, resolve_turn
-from backend.domain.views import human_view
+from backend.domain.views import SENSOR_KNOWN, human_view, informative_actions, sensor_known_reason
 from backend.study.decisions.engine import DecisionRequest, DecisionResult, grid_for, turn_seed
 from backend.study.definitions.stored import round_params
 from backend.study.errors import Conflict, InvalidRequest
@@ -92,11 +92,16 @@ def board_state(game: Game, state: WorldState) -> dict[str, Any]:
         "position": view.pos,
         "believed_slippery": list(cells_of(view.believed_slippery)),
         "visited": list(cells_of(view.visited)),
+        # cells whose truth the participant learnt without walking on them: slippery ones
+        # (the sensor showed it, or they fell in) and those the sensor showed safe
+        "known_slippery": list(cells_of(view.known_slippery)),
+        "checked_safe": list(cells_of(view.checked_safe)),
         "steps_used": view.steps_used,
         "max_steps": game.params.max_steps,
         "falls": view.falls,
         "detections": view.detections,
         "sensor_left": view.sensor_left,
+        "detection_steps": game.params.detection_steps,
         "score": game.score(state),
         "legal_actions": [action_name(a) for a in view.legal_actions],
         "done": state.done,
@@ -184,8 +189,9 @@ def begin_turn(round_: Round, *, seq: int, action: str,
         game.check_human_action(state, int(proposal))
     except IllegalActionError as error:
         raise InvalidRequest(str(error), code="illegal_action",
-                             detail={"legal_actions": [action_name(a) for a in
-                                                       game.legal_human_actions(state)]}) from None
+                             detail={"legal_actions": legal_names(game, state)}) from None
+    if proposal.is_detect:
+        check_sensor_target(game, state, proposal)
     request = DecisionRequest(settings=round_.policy_settings, map_name=round_.map_name,
                               rules=round_.rules, world=tuple(round_.world),
                               human_action=int(proposal), policy_state=round_.policy_state,
@@ -193,6 +199,28 @@ def begin_turn(round_: Round, *, seq: int, action: str,
     return PendingTurn(round_=round_, seq=seq, participant_id=round_.participant_id,
                        proposal=int(proposal), request=request, received=received,
                        started=started)
+
+
+def legal_names(game: Game, state: WorldState) -> list[str]:
+    """The actions the participant's board offers (the sensor only where it can tell them
+    something)."""
+    return [action_name(a) for a in informative_actions(game, state)]
+
+
+def check_sensor_target(game: Game, state: WorldState, proposal: HumanAction) -> None:
+    """Refuse a sensor check that could tell the participant nothing (a hole, the start, the
+    goal, or a cell whose truth they already know): it would cost steps and points for no
+    reading. Judged on the participant's own board, so the refusal reveals nothing hidden."""
+    lay = game.layout
+    target = lay.step_table[state.pos][proposal.direction]
+    reason = sensor_known_reason(lay, state.revealed, state.visited, target)
+    if reason is None:
+        return
+    raise InvalidRequest(
+        f"The sensor cannot tell you anything new about that cell: {SENSOR_KNOWN[reason]}.",
+        code="sensor_target_known",
+        detail={"direction": proposal.direction.name.lower(), "cell": target,
+                "reason": reason, "legal_actions": legal_names(game, state)})
 
 
 def stored_reply(session: Session, round_id: int, seq: int) -> dict[str, Any]:

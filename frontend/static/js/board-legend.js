@@ -7,7 +7,7 @@
 import { CELL } from "/static/js/board-grid.js";
 import {
   el, uniquePrefix, defs, drawIce, drawHole, drawGoal, drawStart, drawFog, drawCrack, drawVisited,
-  drawRobot, drawTrueSlippery, drawRobotBelief, drawStop,
+  drawCheckedSafe, drawCheckedSlippery, drawRobot, drawTrueSlippery, drawRobotBelief, drawStop,
 } from "/static/js/board-pieces.js";
 
 const LEGEND = [
@@ -15,10 +15,12 @@ const LEGEND = [
   { key: "start", label: "Start", description: "Where every round begins, and where you go back to after a fall." },
   { key: "goal", label: "Goal", description: "Reach the flag to finish the round." },
   { key: "ice", label: "Ice", description: "Plain ice." },
-  { key: "hole", label: "Hole", description: "Moving into a hole is a fall." },
-  { key: "slippery", label: "Looks slippery", description: "Cracked ice you have seen or checked: stepping on slippery ice is a fall." },
-  { key: "fog", label: "Fog", description: "You cannot see whether this ice is slippery." },
-  { key: "visited", label: "Visited", description: "Cells you have already been on." },
+  { key: "hole", label: "Hole", description: "Moving into a hole is a fall. Holes are always visible, also in fog." },
+  { key: "slippery", label: "Looks slippery", description: "You saw cracks here: stepping on slippery ice is a fall. What you see can be wrong." },
+  { key: "checkedSlippery", label: "Checked: slippery", description: "The sensor (or a fall) showed this ice is slippery. That is certain." },
+  { key: "checkedSafe", label: "Checked: safe", description: "The sensor showed this ice is safe. That is certain." },
+  { key: "fog", label: "Fog", description: "Hard to see: in fog you often miss slippery ice, and cracks you see can be wrong." },
+  { key: "visited", label: "Visited", description: "Cells you have already been on: safe ice." },
 ];
 const ADMIN_LEGEND = [
   { key: "trueSlippery", label: "Really slippery", description: "The true slippery cells (replay only)." },
@@ -44,7 +46,9 @@ export function legendSwatch(key) {
   if (key === "hole") g.appendChild(drawHole());
   if (key === "start") g.appendChild(drawStart());
   if (key === "fog") g.appendChild(drawFog(prefix));
-  if (key === "slippery") g.appendChild(drawCrack());
+  if (key === "slippery" || key === "checkedSlippery") g.appendChild(drawCrack());
+  if (key === "checkedSlippery") g.appendChild(drawCheckedSlippery());
+  if (key === "checkedSafe") g.appendChild(drawCheckedSafe());
   if (key === "visited") g.appendChild(drawVisited());
   if (key === "robot") g.appendChild(drawRobot());
   if (key === "trueSlippery") g.appendChild(drawTrueSlippery());

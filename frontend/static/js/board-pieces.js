@@ -2,8 +2,9 @@
 // (board.js) and the legend's swatches (board-legend.js) use the same drawings.
 //
 // Nothing relies on colour alone: each cell type has its own shape (dark water hole, flag,
-// dashed start ring, hatched fog with a cloud, cracks plus a warning triangle, trail dots,
-// a robot glyph). Colours are from the Okabe-Ito palette.
+// dashed start ring, hatched fog with a cloud, cracks plus a warning triangle, a framed cell
+// with a tick or an exclamation badge for a checked cell, trail dots, a robot glyph). Colours
+// are from the Okabe-Ito palette.
 
 import { CELL } from "/static/js/board-grid.js";
 
@@ -129,18 +130,27 @@ export function drawStart() {
   ]);
 }
 
+/** Fog: a hatched veil (drawn under what the cell holds) and a small cloud (drawn over it). */
 export function drawFog(prefix) {
-  return el("g", { class: "piece-fog" }, [
+  return el("g", { class: "piece-fog" }, [drawFogVeil(prefix), drawFogCloud()]);
+}
+
+export function drawFogVeil(prefix) {
+  return el("g", { class: "piece-fog-veil" }, [
     el("rect", { x: 0, y: 0, width: CELL, height: CELL, fill: COLORS.fogTint, opacity: 0.5 }),
     el("rect", {
       x: 0, y: 0, width: CELL, height: CELL, fill: `url(#${prefix}-hatch)`, opacity: 0.32,
     }),
-    // a small cloud in the top-right corner
-    el("path", {
-      d: "M68 30 a5.5 5.5 0 0 1 1.2 -10.6 a8 8 0 0 1 15.2 -2.4 a6.4 6.4 0 0 1 4.8 13 Z",
-      fill: "#ffffff", stroke: COLORS.fog, "stroke-width": 2.2, "stroke-linejoin": "round",
-    }),
   ]);
+}
+
+export function drawFogCloud() {
+  // a small cloud in the top-right corner
+  return el("path", {
+    class: "piece-fog-cloud",
+    d: "M68 30 a5.5 5.5 0 0 1 1.2 -10.6 a8 8 0 0 1 15.2 -2.4 a6.4 6.4 0 0 1 4.8 13 Z",
+    fill: "#ffffff", stroke: COLORS.fog, "stroke-width": 2.2, "stroke-linejoin": "round",
+  });
 }
 
 export function drawCrack() {
@@ -162,6 +172,38 @@ export function drawCrack() {
       "stroke-linecap": "round",
     }),
     el("circle", { cx: 21, cy: 26.5, r: 1.9, fill: COLORS.ink }),
+  ]);
+}
+
+/** A round badge in the bottom-right corner: a tick (safe) or an exclamation mark. */
+function badge(safe) {
+  const fill = safe ? COLORS.safe : COLORS.crack;
+  const mark = safe
+    ? el("path", { d: "M69 76.5 L74.5 82 L84 71", stroke: "#fff", "stroke-width": 4, fill: "none",
+      "stroke-linecap": "round", "stroke-linejoin": "round" })
+    : el("path", { d: "M76 68 V78 M76 84 V84.5", stroke: "#fff", "stroke-width": 4.5,
+      "stroke-linecap": "round" });
+  return el("g", { class: "piece-badge" }, [
+    el("circle", { cx: 76, cy: 76, r: 15, fill, stroke: "#fff", "stroke-width": 2.5 }), mark,
+  ]);
+}
+
+/** Ice the sensor showed safe: a solid green frame and a tick badge (kept for the round). */
+export function drawCheckedSafe() {
+  return el("g", { class: "piece-checked-safe" }, [
+    el("rect", { x: 5, y: 5, width: 90, height: 90, rx: 6, fill: "none", stroke: COLORS.safe,
+      "stroke-width": 5 }),
+    badge(true),
+  ]);
+}
+
+/** Ice known to be slippery (the sensor showed it, or a fall): drawn over the cracks, a solid
+ * frame and an exclamation badge, so it stays apart from ice that only looks slippery. */
+export function drawCheckedSlippery() {
+  return el("g", { class: "piece-checked-slippery" }, [
+    el("rect", { x: 5, y: 5, width: 90, height: 90, rx: 6, fill: "none", stroke: COLORS.crack,
+      "stroke-width": 5 }),
+    badge(false),
   ]);
 }
 
@@ -270,14 +312,18 @@ function drawSensorResult(slippery) {
     el("circle", { cx: 50, cy: 50, r: 34, fill: "none", stroke: COLORS.sensor,
       "stroke-width": 5 }),
   ];
-  if (!slippery) {
-    parts.push(
-      el("circle", { cx: 76, cy: 76, r: 15, fill: COLORS.safe, stroke: "#fff", "stroke-width": 2.5 }),
-      el("path", { d: "M69 76.5 L74.5 82 L84 71", stroke: "#fff", "stroke-width": 4, fill: "none",
-        "stroke-linecap": "round", "stroke-linejoin": "round" }),
-    );
-  }
+  if (!slippery) parts.push(badge(true));
   return el("g", { class: `piece-sensor-result ${slippery ? "is-slippery" : "is-safe"}` }, parts);
+}
+
+function drawMoved() {
+  // where the robot put the team after it took control: a bold ring around the avatar
+  return el("g", { class: "piece-moved" }, [
+    el("rect", { x: 3, y: 3, width: 94, height: 94, rx: 10, fill: "none", stroke: COLORS.warn,
+      "stroke-width": 6 }),
+    el("rect", { x: 9, y: 9, width: 82, height: 82, rx: 7, fill: "none", stroke: COLORS.ink,
+      "stroke-width": 2, "stroke-dasharray": "6 5" }),
+  ]);
 }
 
 function drawSplash() {
@@ -296,4 +342,5 @@ export const HIGHLIGHTS = {
   "sensor-safe": () => drawSensorResult(false),
   "sensor-slippery": () => drawSensorResult(true),
   fall: drawSplash,
+  moved: drawMoved,
 };

@@ -13,12 +13,19 @@
 //   neighbour(board, cell, direction) the adjacent cell, or -1 off the map
 //
 // A board is the server's participant view: {rows, cols, start, goal, holes, fog, position,
-// believed_slippery, visited, ...}; cells are integers r * cols + c, row 0 at the top.
+// believed_slippery, visited, known_slippery, checked_safe, ...}; cells are integers
+// r * cols + c, row 0 at the top.
+//
+// Fog covers the cells whose truth the participant does not know yet: a cell they walked on,
+// fell into or checked is drawn as seen. In fog they still see what they see (the paper's fog
+// reduces visibility, it does not blank it out): cracks they notice there are drawn as
+// everywhere else, under the fog's cloud. Holes are always visible, fog or not.
 
 import { CELL, rowCol, origin, toSet } from "/static/js/board-grid.js";
 import {
-  COLORS, HIGHLIGHTS, el, uniquePrefix, defs, drawIce, drawHole, drawGoal, drawStart, drawFog,
-  drawCrack, drawVisited, drawTrueSlippery, drawRobotBelief, drawRobot,
+  COLORS, HIGHLIGHTS, el, uniquePrefix, defs, drawIce, drawHole, drawGoal, drawStart, drawFogVeil,
+  drawFogCloud, drawCrack, drawCheckedSafe, drawCheckedSlippery, drawVisited, drawTrueSlippery,
+  drawRobotBelief, drawRobot,
 } from "/static/js/board-pieces.js";
 
 export { CELL, DIRECTIONS, rowCol, neighbour } from "/static/js/board-grid.js";
@@ -62,6 +69,19 @@ function layers(svg, board) {
   return root;
 }
 
+/** The cells whose truth the participant knows: walked on, known slippery, checked safe. */
+function knownCells(board) {
+  return {
+    visited: toSet(board.visited),
+    slippery: toSet(board.known_slippery),
+    safe: toSet(board.checked_safe),
+  };
+}
+
+function knownCell(knowledge, cell) {
+  return knowledge.visited.has(cell) || knowledge.slippery.has(cell) || knowledge.safe.has(cell);
+}
+
 function cellKind(board, cell, holes) {
   if (cell === board.goal) return "goal";
   if (holes.has(cell)) return "hole";
@@ -90,7 +110,7 @@ export function renderBoard(svg, board, options = {}) {
   const holes = toSet(board.holes);
   const fog = toSet(board.fog);
   const slippery = toSet(board.believed_slippery);
-  const visited = toSet(board.visited);
+  const knowledge = knownCells(board);
   const truth = options.trueSlippery ? toSet(options.trueSlippery) : null;
   const robotBelieved = options.robotBelieved ? toSet(options.robotBelieved) : null;
   const avatarCell = options.avatarCell ?? board.position;
@@ -105,22 +125,34 @@ export function renderBoard(svg, board, options = {}) {
       class: `cell cell--${kind}`, transform: `translate(${x} ${y})`, "data-cell": cell,
       "data-kind": kind,
     });
+    const known = knownCell(knowledge, cell);
+    const fogged = fog.has(cell) && !known;
     g.appendChild(kind === "goal" ? drawGoal() : drawIce());
+    if (fogged) {
+      g.dataset.fog = "1";
+      g.appendChild(drawFogVeil(prefix));
+    }
     if (kind === "hole") g.appendChild(drawHole());
     if (kind === "start") g.appendChild(drawStart());
-    // fog hides what a cell is like; once the cell is known to be slippery the cracks say more
-    if (fog.has(cell)) {
-      g.dataset.fog = "1";
-      if (!slippery.has(cell)) g.appendChild(drawFog(prefix));
-    }
     if (slippery.has(cell)) {
       g.appendChild(drawCrack());
       g.dataset.believedSlippery = "1";
     }
-    if (visited.has(cell) && cell !== board.start && cell !== board.goal && cell !== avatarCell) {
-      g.appendChild(drawVisited());
-      g.dataset.visited = "1";
+    if (kind === "ice" && knowledge.slippery.has(cell)) {
+      g.appendChild(drawCheckedSlippery());
+      g.dataset.checked = "slippery";
+    } else if (kind === "ice" && knowledge.safe.has(cell)) {
+      g.appendChild(drawCheckedSafe());
+      g.dataset.checked = "safe";
     }
+    if (knowledge.visited.has(cell)) {
+      g.dataset.visited = "1";
+      if (cell !== board.start && cell !== board.goal && cell !== avatarCell) {
+        g.appendChild(drawVisited());
+      }
+    }
+    // the avatar's cell shows no cloud, so nothing peeks out around the robot
+    if (fogged && cell !== avatarCell) g.appendChild(drawFogCloud());
     if (truth && truth.has(cell)) g.appendChild(drawTrueSlippery());
     if (robotBelieved && robotBelieved.has(cell)) g.appendChild(drawRobotBelief());
     fragment.appendChild(g);
@@ -196,12 +228,19 @@ function describe(board) {
 export function describeCell(board, cell) {
   if (cell < 0) return "the edge of the lake";
   const holes = toSet(board.holes);
+  const knowledge = knownCells(board);
+  const fogged = toSet(board.fog).has(cell) && !knownCell(knowledge, cell);
   const parts = [];
   if (cell === board.goal) parts.push("the goal");
   else if (holes.has(cell)) parts.push("a hole");
   else if (cell === board.start) parts.push("the start");
+  else if (knowledge.slippery.has(cell)) parts.push("ice checked slippery");
+  else if (knowledge.safe.has(cell)) parts.push("ice checked safe");
+  else if (knowledge.visited.has(cell)) parts.push("ice you have been on");
   else parts.push("ice");
-  if (toSet(board.believed_slippery).has(cell)) parts.push("that looks slippery");
-  else if (toSet(board.fog).has(cell)) parts.push("in fog");
+  if (!knowledge.slippery.has(cell) && toSet(board.believed_slippery).has(cell)) {
+    parts.push("that looks slippery");
+  }
+  if (fogged) parts.push("in fog");
   return parts.join(" ");
 }

@@ -1,8 +1,10 @@
 // Reading the participant's input: arrow keys or WASD to move (or to aim the sensor), E to
-// switch the sensor on and off, Esc to cancel it, and the on-screen buttons.
+// switch the sensor on and off, Esc to cancel it, and the on-screen buttons. While input is
+// paused (the robot is deciding, a reply is being shown, or the robot has just moved the team)
+// a key or a click is not used, and the page says so.
 
-import { state, playing, sensorAvailable } from "/static/js/game-state.js";
-import { draw, renderControls, setHint } from "/static/js/game-view.js";
+import { state, playing, sensorUnavailableReason } from "/static/js/game-state.js";
+import { draw, renderControls, setHint, pausedFeedback } from "/static/js/game-view.js";
 import { propose } from "/static/js/turn-protocol.js";
 
 const KEY_DIRECTIONS = {
@@ -12,12 +14,15 @@ const KEY_DIRECTIONS = {
 const LETTER_DIRECTIONS = { w: "up", d: "right", s: "down", a: "left" };
 
 export function toggleDetect(on) {
-  if (state.busy || !playing()) return;
+  if (!playing()) return;
+  if (state.busy) {
+    pausedFeedback();
+    return;
+  }
   const wanted = on === undefined ? !state.detect : on;
-  if (wanted && !sensorAvailable()) {
-    const b = state.board;
-    setHint(b.sensor_left === 0 ? "No sensor uses are left in this round."
-      : "Not enough steps are left to use the sensor.");
+  const unavailable = sensorUnavailableReason();
+  if (wanted && unavailable) {
+    setHint(unavailable);
     return;
   }
   state.detect = wanted;
@@ -36,7 +41,11 @@ export function onKeyDown(event) {
   if (!playing()) return;
   if (direction) {
     event.preventDefault(); // arrows must not scroll the page
-    if (event.repeat || state.busy) return; // a held key does not fire a stream of moves
+    if (event.repeat) return; // a held key does not fire a stream of moves
+    if (state.busy) {
+      pausedFeedback();
+      return;
+    }
     propose(state.detect ? "detect" : "move", direction);
   } else if (isSensorKey) {
     event.preventDefault();
@@ -50,6 +59,10 @@ export function onKeyDown(event) {
 
 export function onMoveClick(event) {
   const button = event.currentTarget;
-  if (button.disabled || button.getAttribute("aria-disabled") === "true") return;
+  if (button.disabled) return;
+  if (button.getAttribute("aria-disabled") === "true") {
+    if (playing()) pausedFeedback();
+    return;
+  }
   propose(state.detect ? "detect" : "move", button.dataset.move);
 }

@@ -24,10 +24,8 @@ import { toggleDetect, onKeyDown, onMoveClick } from "/static/js/game-input.js";
 function start() {
   renderLegend(ui.legend, legendItems());
   for (const button of ui.moveButtons) button.addEventListener("click", onMoveClick);
-  ui.sensorToggle.addEventListener("click", () => {
-    if (ui.sensorToggle.getAttribute("aria-disabled") === "true") return;
-    toggleDetect();
-  });
+  // while input is paused the toggle is aria-disabled: toggleDetect says why it did nothing
+  ui.sensorToggle.addEventListener("click", () => toggleDetect());
   ui.continueButton.addEventListener("click", continueOn);
   document.addEventListener("keydown", onKeyDown);
   // coming back through the browser's history shows an old copy of the page: ask the server

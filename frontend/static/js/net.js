@@ -9,6 +9,9 @@ const notice = () => document.getElementById("notice");
 export function showNotice(text) {
   const el = notice();
   if (!el) return;
+  // a page may offer a place for it (the game page: beside the board, never over it)
+  const slot = document.getElementById("notice-slot");
+  if (slot && el.parentElement !== slot) slot.appendChild(el);
   el.textContent = text;
   el.hidden = false;
 }

@@ -36,10 +36,12 @@ export function showMessage(message) {
   announce(spoken, message.assertive);
 }
 
-export function announce(textToSay, assertive) {
+/** Say `textToSay` to screen readers; options.keepOther: leave the other region alone (a
+ * polite note must not cut off the robot's assertive message). */
+export function announce(textToSay, assertive, options = {}) {
   const region = assertive ? ui.assertiveRegion : ui.politeRegion;
   const other = assertive ? ui.politeRegion : ui.assertiveRegion;
-  other.textContent = "";
+  if (!options.keepOther) other.textContent = "";
   region.textContent = "";
   // a fresh text node a moment later, so the same sentence twice is still announced
   setTimeout(() => { region.textContent = textToSay; }, 60);

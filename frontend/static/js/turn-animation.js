@@ -1,6 +1,7 @@
 // Playing a reply on the board: the avatar's move, the robot's stop (a nudge towards the
 // refused cell), a fall (into the cell, a splash, then back at the start), a sensor reading;
-// and the message that goes with it.
+// and the message that goes with it. The HUD (steps, score, falls) changes together with the
+// message, not after the animation.
 
 import { neighbour, avatarBody } from "/static/js/board.js";
 import { state, ui, sleep, reducedMotion } from "/static/js/game-state.js";
@@ -9,27 +10,28 @@ import { showMessage, turnMessage } from "/static/js/robot-message.js";
 
 const MOVE_MS = 300; // keep in step with the avatar transition in board.css
 
-/** Show the reply's message and play its turn; the board ends as the reply's board. */
+/** Show the reply's message and play its turn; the board ends as the reply's board.
+ * Resolves to true when the robot moved the team (it took control). */
 export async function playReply(before, reply) {
   const { turn, board: after } = reply;
   const [kind, direction] = (turn.human_action || "").split("_");
   const action = turn.robot_action;
   const animate = !reducedMotion();
   showMessage(turnMessage(turn));
+  renderHud(after);
 
   if (kind === "detect") {
     state.board = after;
     const target = neighbour(after, turn.pos_before, direction);
     state.highlight = { cell: target, kind: turn.detected_slippery ? "sensor-slippery" : "sensor-safe" };
-    renderHud();
     draw({ flash: true });
   } else if (action === "interrupt" || action === "interrupt_explain") {
     const target = neighbour(before, turn.pos_before, direction);
     state.board = after;
     state.highlight = { cell: target, kind: "stop" };
-    renderHud();
     draw({ flash: true });
     if (animate) await nudge(direction);
+    return false;
   } else {
     const takeover = action === "take_control" || action === "take_control_explain";
     const moved = takeover && turn.robot_direction ? turn.robot_direction : direction;
@@ -46,17 +48,17 @@ export async function playReply(before, reply) {
       }
       state.board = after;
       state.highlight = proposed;
-      renderHud();
       draw({ animate: false });
       if (animate) await appearEffect();
     } else {
       state.board = after;
       state.highlight = proposed;
-      renderHud();
       draw({ animate });
       if (animate) await sleep(MOVE_MS + 40);
     }
+    return takeover;
   }
+  return false;
 }
 
 async function nudge(direction) {
