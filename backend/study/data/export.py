@@ -37,10 +37,10 @@ from backend.study.data.codebook import (
     iso_utc,
     joined,
 )
-from backend.study.definitions import INSTRUMENTS_DIR
-from backend.study.errors import Conflict, InvalidRequest, NotFound
-from backend.study.definitions.instruments import Instrument, load_instruments
 from backend.study.data.scoring import Answer, reverse_keyed, scores_by_participant
+from backend.study.definitions import INSTRUMENTS_DIR
+from backend.study.definitions.instruments import Instrument, load_instruments
+from backend.study.errors import Conflict, InvalidRequest, NotFound
 
 TABLES: tuple[str, ...] = DATA_FILES
 CONFIG_FILE = "study_config.yaml"

@@ -15,7 +15,12 @@ from __future__ import annotations
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 
-from backend.study.definitions.instruments import Instrument, Item, LikertItem, SemanticDifferentialItem
+from backend.study.definitions.instruments import (
+    Instrument,
+    Item,
+    LikertItem,
+    SemanticDifferentialItem,
+)
 
 
 @dataclass(frozen=True)
