@@ -69,9 +69,10 @@ class RecruitmentConfig(_Frozen):
         return self
 
 
-class CompletionConfig(_Frozen):
-    code: Annotated[str, Field(pattern=r"^[A-Za-z0-9_-]+$", max_length=64,
-                               description="letters, digits, '-' and '_'")]
+class _Redirecting(_Frozen):
+    """An end with a code and a redirect template (see ``REDIRECT_PLACEHOLDERS``)."""
+
+    code: str | None = None
     redirect_url: str | None = None
 
     @model_validator(mode="after")
@@ -81,26 +82,21 @@ class CompletionConfig(_Frozen):
         return self
 
     def redirect_for(self, participant_code: str, recruitment_id: str | None = None) -> str | None:
-        """The finished participant's redirect address, placeholders filled and URL-quoted."""
-        return _fill(self.redirect_url, self.code, participant_code, recruitment_id)
+        """The participant's redirect address, placeholders filled and URL-quoted."""
+        return _fill(self.redirect_url, self.code or "", participant_code, recruitment_id)
 
 
-class OutcomeConfig(_Frozen):
+class CompletionConfig(_Redirecting):
+    code: Annotated[str, Field(pattern=r"^[A-Za-z0-9_-]+$", max_length=64,
+                               description="letters, digits, '-' and '_'")]
+
+
+class OutcomeConfig(_Redirecting):
     """One way a participation ends: the code to show (and to send back), where to send the
     participant, and the end page's text (default: what to do on the study's platform)."""
 
     code: Annotated[str, Field(pattern=r"^[A-Za-z0-9_-]+$", max_length=64)] | None = None
-    redirect_url: str | None = None
     message: Annotated[str, Field(min_length=1, max_length=2000)] | None = None
-
-    @model_validator(mode="after")
-    def _redirect_placeholders(self) -> Self:
-        if self.redirect_url is not None and (problems := _redirect_problems(self.redirect_url)):
-            raise rules_error(problems)
-        return self
-
-    def redirect_for(self, participant_code: str, recruitment_id: str | None = None) -> str | None:
-        return _fill(self.redirect_url, self.code or "", participant_code, recruitment_id)
 
 
 class OutcomesConfig(_Frozen):
