@@ -169,6 +169,7 @@ def validate_main(argv: Sequence[str]) -> int:
     args = parser.parse_args(argv)
     from backend.settings import Settings
     from backend.study.definitions import load_studies, load_study
+    from backend.study.definitions.study import study_warnings
     from backend.study.errors import ConfigError
 
     paths: list[Path] = args.paths or [Settings().study_dir]
@@ -187,6 +188,8 @@ def validate_main(argv: Sequence[str]) -> int:
         for slug, study in sorted(studies.items()):
             print(f"ok  {slug}: {len(study.conditions)} conditions, "
                   f"{study.main_round_count} main rounds (version {study.content_hash[:12]})")
+            for warning in study_warnings(study):
+                print(f"    warning: {warning}")
             if args.capacity:
                 print("    " + _capacity_line(study, Settings()))
     return 1 if failed else 0

@@ -49,6 +49,11 @@ outcomes:
   declined:
     code: "NOCONSENT"   # replace with the study's no-consent code on Prolific
     redirect_url: "https://app.prolific.com/submissions/complete?cc={completion_code}"
+  failed_checks:       # the comprehension check's tries used up
+    code: "CHECKFAIL"   # replace with a Prolific code of its own (or remove: then "return your submission")
+    redirect_url: "https://app.prolific.com/submissions/complete?cc={completion_code}"
+  screened_out:        # a computer is needed (the device check on the welcome page)
+    message: "This study needs a laptop or desktop computer with a window of at least 1000 x 600 pixels. Please return your submission on Prolific (\"Stop without completing\"); you are welcome to take part from a computer."
 
 consent:
   text: |
@@ -80,11 +85,13 @@ rules:
 conditions:
   - id: heuristic
     label: "Robot A"
+    colour: "#E69F00"   # its swatch on the pages that name it
     policy: heuristic
     style: take_control_explain
     min_decision_time_s: 1.0
   - id: bayes_pomcp
     label: "Robot B"
+    colour: "#56B4E9"   # its swatch on the pages that name it
     policy: bayes_pomcp
     min_decision_time_s: 1.0
     planner: &planner
@@ -94,6 +101,7 @@ conditions:
       explain: true
   - id: adv_bayes_pomcp
     label: "Robot C"
+    colour: "#009E73"   # its swatch on the pages that name it
     policy: adv_bayes_pomcp
     min_decision_time_s: 1.0
     planner: *planner
@@ -102,6 +110,13 @@ capacity:
   think_time_s: 2.0      # a participant's mean pause between the robot's answer and the next move
   max_concurrent: auto   # the figure the server measures at start-up
   when_full: wait        # a newcomer beyond it waits on a holding page until a place frees
+
+device:                  # the device check (docs/study-server.md, "Devices")
+  min_width: 1000        # CSS pixels of the browser window when Start is pressed
+  min_height: 600
+  small_screen: refuse   # a smaller window gets the "please use a laptop or desktop" page
+  keyboard: optional     # a touch-only device is turned away by pointer: fine already
+  pointer: fine          # a mouse or trackpad: the paper's studies ran on computers
 
 rounds_per_condition: 2
 counterbalance: latin_square   # for 3 conditions the Williams design is all 6 orders
@@ -126,3 +141,66 @@ questionnaires:
   pre_study: [demographics, nars]
   post_round: [trust, likeability, willingness]
   post_study_ranking: true
+
+# After the instructions: four questions on the rules, three tries (each wrong answer shows
+# its part of the instructions again), then the failed_checks end page.
+comprehension:
+  instrument: frozen_lake_comprehension
+  max_attempts: 3
+  on_fail: failed_checks
+
+# The pages between the phases; new_robot comes before the first round with each robot.
+transitions:
+  before_demo:
+    title: "First, a demonstration"
+    text: "In the next round you see how a robot can step in. Play it as you like: it does not count."
+  before_practice:
+    title: "Practice rounds"
+    text: "Now three practice rounds to get used to the lake and the sensor. The practice robot never steps in. These rounds do not count."
+  before_main:
+    title: "The main rounds"
+    text: "Now the rounds that count. You play 6 rounds, two with each robot, and after each round you answer a few questions about the robot you just played with."
+  new_robot:
+    title: "You will now work with {{robot}}"
+    text: "The next two rounds are played with {{robot}}. It may behave differently from the robots before."
+
+# Instructed-response items inside the questionnaires (Prolific's rule: at least two in a
+# study of five minutes or more). Failures are flagged in the data (participants.csv);
+# Prolific allows rejecting a submission only after two failed checks, which the
+# researchers decide when reviewing, so nobody is ended early here.
+attention_checks:
+  fail_after: 2
+  on_fail: flag
+  items:
+    - id: attention_pre
+      instrument: nars
+      position: 8
+      text: "This is an attention check: please choose \"Strongly agree\" for this statement."
+      answer: 5
+    - id: attention_mid
+      instrument: trust
+      round: 2
+      position: 3
+      text: "This is an attention check: please choose \"Disagree\" for this statement."
+      answer: 2
+    - id: attention_late
+      instrument: likeability
+      round: 5
+      position: 2
+      text: "To show that you are still reading, please choose the middle answer (3) here."
+      answer: 3
+
+# Required: the study includes the adversarial robot (Robot C), built to mislead.
+debrief:
+  title: "What this study was about"
+  text: |
+    Thank you for taking part. This study compares robot helpers that decide when to step
+    in on your moves. Robot A followed a fixed rule. Robot B learnt during the rounds how
+    often you followed its advice and planned its help with that. Robot C was built to be
+    unhelpful on purpose: it planned to lower the team's score, to find out whether people
+    notice and how their trust changes. If Robot C's advice seemed odd, that was intended,
+    and nothing about it reflects on how you played.
+
+    Your answers are stored under a random code. If you would like your data removed now that
+    you know this, write to the study team with your Prolific ID; contact details are on the
+    study's Prolific page.

@@ -34,6 +34,7 @@ from backend.study.decisions.calibration import WorkerCalibration, calibrate_loc
 from backend.study.decisions.capacity import CapacityReport
 from backend.study.decisions.engine import DecisionPool
 from backend.study.definitions import load_studies
+from backend.study.definitions.study import study_warnings
 
 if TYPE_CHECKING:
     from backend.study.decisions.celery_engine import CeleryDecisions
@@ -82,6 +83,8 @@ def _register(sessions: sessionmaker[Session], settings: Settings) -> dict[str, 
                 if attempt:
                     raise
         contexts[slug] = StudyContext(config=config, study_id=study_id, instruments=instruments)
+        for warning in study_warnings(config):
+            log.warning("study %s: %s", slug, warning)
     return contexts
 
 

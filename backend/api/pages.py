@@ -4,8 +4,11 @@ to the JSON API and comes back to ``/play`` after each step."""
 
 from __future__ import annotations
 
+import re
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
+from urllib.parse import urlencode
 
 from fastapi import APIRouter, Request
 from fastapi.responses import HTMLResponse, RedirectResponse, Response
@@ -17,9 +20,10 @@ from backend.api.errors import status_for
 from backend.db import repo
 from backend.db.models import Participant
 from backend.study.definitions import StudyConfig
-from backend.study.errors import StudyBusy, StudyError
+from backend.study.definitions.device import DEVICE_NOT_SUPPORTED, device_info
+from backend.study.errors import InvalidRequest, StudyBusy, StudyError
 from backend.study.participation import flow
-from backend.study.participation.outcomes import end_page
+from backend.study.participation.outcomes import end_page, outcome_page
 
 FRONTEND = Path(__file__).resolve().parent.parent.parent / "frontend"
 templates = Jinja2Templates(directory=FRONTEND / "templates")
@@ -27,7 +31,9 @@ router = APIRouter(include_in_schema=False)
 
 TEMPLATES = {"consent": "consent.html", "questionnaire": "questionnaire.html",
              "instructions": "instructions.html", "round": "round.html",
-             "ranking": "ranking.html", "complete": "complete.html"}
+             "ranking": "ranking.html", "complete": "complete.html",
+             "comprehension": "comprehension.html", "transition": "transition.html",
+             "debrief": "debrief.html"}
 
 
 def _state(request: Request) -> Any:
@@ -62,8 +68,9 @@ def welcome(slug: str, request: Request, session: DbSession) -> Response:
     if participant is not None and participant.study_slug == slug:
         return RedirectResponse("/play", status_code=303)
     config = ctx.config
+    params = {k: v for k, v in request.query_params.items() if k not in DEVICE_FIELDS}
     return templates.TemplateResponse(request, "welcome.html", {
-        "study": config, "params": dict(request.query_params),
+        "study": config, "params": params, "device": config.device,
         "conditions": len(config.conditions), "rounds": config.main_round_count})
 
 
@@ -75,11 +82,18 @@ async def start(slug: str, request: Request) -> Response:
     return await run_in_threadpool(_enter, slug, request, params)  # database work off the loop
 
 
-def _enter(slug: str, request: Request, params: dict[str, str]) -> Response:
+def _enter(slug: str, request: Request, form: dict[str, str]) -> Response:
     state = _state(request)
     ctx = state.studies.get(slug)
     if ctx is None:
         return _error(request, "Study not found", "This study link is not valid.", 404)
+    params = {k: v for k, v in form.items() if k not in DEVICE_FIELDS}
+    try:
+        device = measured_device(form)
+    except InvalidRequest:
+        return _error(request, "Please start again", "Your browser sent a description of its "
+                      "window that could not be read. Please open the study link again and "
+                      "press Start.", 400)
     with state.sessions() as session:
         current = _participant(request, session)
         if current is not None and current.study_slug == slug:
@@ -88,18 +102,67 @@ def _enter(slug: str, request: Request, params: dict[str, str]) -> Response:
         try:
             token = flow.enter(session, ctx, params,
                                user_agent=request.headers.get("user-agent"),
-                               capacity=state.capacity_of(slug)).token
+                               capacity=state.capacity_of(slug), device=device).token
             session.commit()
         except StudyBusy as error:
             session.rollback()
-            return _holding(request, ctx.config, params, error)
+            return _holding(request, ctx.config, form, error)  # its retries send the same device
         except StudyError as error:
             session.rollback()
+            if error.code == DEVICE_NOT_SUPPORTED:
+                return _device_refused(request, ctx.config, params, str(error))
             return _error(request, "You cannot start this study", str(error),
                           status_for(error))
     response = RedirectResponse("/play", status_code=303)
     set_session_cookie(request, response, token)
     return response
+
+
+# the welcome page's measurement of the browser (start.js), sent with Start: form field ->
+# DeviceInfo field; all absent: not measured (no JavaScript), anything else unreadable: 400
+DEVICE_FIELDS = {"device_width": "width", "device_height": "height",
+                 "device_pointer": "pointer", "device_any_fine_pointer": "any_fine_pointer",
+                 "device_touch": "touch", "device_hover": "hover"}
+_FLAGS = {"true": True, "false": False}
+
+
+def measured_device(form: Mapping[str, str]) -> dict[str, Any] | None:
+    """The measured device from the start form, checked strictly; ``None`` when the form
+    carries none of its fields. ``InvalidRequest`` when some are missing or unreadable."""
+    sent = {DEVICE_FIELDS[k]: v for k, v in form.items() if k in DEVICE_FIELDS}
+    if not sent:
+        return None
+    if len(sent) < len(DEVICE_FIELDS):
+        raise InvalidRequest("the measured device is incomplete",
+                             detail={"missing": sorted(set(DEVICE_FIELDS.values()) - set(sent))})
+    values: dict[str, Any] = dict(sent)
+    for name in ("width", "height"):
+        if not re.fullmatch(r"[0-9]{1,6}", sent[name]):
+            raise InvalidRequest(f"device {name} is not a whole number", detail={name: sent[name]})
+        values[name] = int(sent[name])
+    for name in ("any_fine_pointer", "touch", "hover"):
+        if sent[name] not in _FLAGS:
+            raise InvalidRequest(f"device {name} is not true or false", detail={name: sent[name]})
+        values[name] = _FLAGS[sent[name]]
+    info = device_info(values)  # bounds and the pointer's kind
+    return info.model_dump() if info is not None else None
+
+
+def _device_refused(request: Request, config: StudyConfig, params: Mapping[str, str],
+                    reason: str) -> HTMLResponse:
+    """The study does not take this device: why, what to do, and the screened_out outcome's
+    code and redirect. No participant was created."""
+    id_param = config.recruitment.participant_id_param
+    recruitment_id = params.get(id_param) if id_param else None
+    if recruitment_id is not None and (len(recruitment_id) > 128
+                                       or not recruitment_id.isprintable()):
+        recruitment_id = None
+    query = urlencode({k: v for k, v in params.items() if k in config.recruitment.params})
+    return templates.TemplateResponse(request, "device.html", {
+        "study": config, "reason": reason,
+        "welcome_url": f"/study/{config.slug}" + (f"?{query}" if query else ""),
+        "end": outcome_page(config, "screened_out", recruitment_id=recruitment_id or None)},
+        status_code=403)
 
 
 def _holding(request: Request, config: StudyConfig, params: dict[str, str],

@@ -53,13 +53,15 @@ async def enter(slug: str, body: schemas.EntryRequest, request: Request,
                 response: Response) -> schemas.EntryResponse:
     """Join a study: assigns a counterbalance cell and returns the participant's token. A
     recruitment id seen before gives that participation back (200, ``resumed: true``) under
-    a fresh token, at its current step."""
+    a fresh token, at its current step. A ``device`` the study does not take (its ``device:``
+    policy) is refused with 403 ``device_not_supported`` and nothing is stored."""
     ctx = _context(request, slug)
 
     def work(session: Session) -> schemas.EntryResponse:
         entry = flow.enter(session, ctx, body.recruitment,
                            user_agent=request.headers.get("user-agent"), is_bot=body.bot,
-                           capacity=_state(request).capacity_of(slug))
+                           capacity=_state(request).capacity_of(slug),
+                           device=body.device.model_dump() if body.device else None)
         session.commit()  # assignment is serialised: end its write turn before the page
         set_session_cookie(request, response, entry.token)
         if entry.resumed:
@@ -99,9 +101,23 @@ async def questionnaire(instrument: str, body: schemas.AnswersRequest,
     return await as_participant(request, work)
 
 
+@router.post("/api/v1/me/comprehension", tags=["participant"])
+async def comprehension(body: schemas.AnswersRequest, request: Request) -> dict[str, Any]:
+    """Answer the comprehension check; ``result`` says whether the try passed, and ``page``
+    is what comes next (the check again, with the instructions to reread, after a wrong try
+    with tries left)."""
+    def work(session: Session, participant: Participant) -> dict[str, Any]:
+        result = flow.submit_comprehension(session, study_of(request, participant),
+                                           participant, body.answers)
+        return {"result": schemas.ComprehensionResult(**result).model_dump(),
+                "page": _page(request, session, participant)}
+    return await as_participant(request, work)
+
+
 @router.post("/api/v1/me/continue", response_model=schemas.PageResponse, tags=["participant"])
 async def continue_(request: Request) -> dict[str, Any]:
-    """Leave the instructions, or a finished round after its summary."""
+    """Leave the instructions, a transition or debriefing page, or a finished round after its
+    summary."""
     def work(session: Session, participant: Participant) -> dict[str, Any]:
         flow.continue_(session, participant)
         return _page(request, session, participant)
@@ -111,7 +127,8 @@ async def continue_(request: Request) -> dict[str, Any]:
 @router.post("/api/v1/me/ranking", response_model=schemas.PageResponse, tags=["participant"])
 async def ranking(body: schemas.RankingRequest, request: Request) -> dict[str, Any]:
     def work(session: Session, participant: Participant) -> dict[str, Any]:
-        flow.submit_ranking(session, participant, body.ranking)
+        flow.submit_ranking(session, participant, body.ranking,
+                            confirm_unchanged=body.confirm_unchanged)
         return _page(request, session, participant)
     return await as_participant(request, work)
 

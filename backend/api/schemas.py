@@ -7,6 +7,8 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from backend.study.definitions.device import DeviceInfo
+
 
 class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid")
@@ -16,6 +18,9 @@ class EntryRequest(Strict):
     recruitment: dict[str, str] = Field(default_factory=dict, max_length=20,
                                         description="e.g. PROLIFIC_PID, STUDY_ID, SESSION_ID")
     bot: bool = Field(False, description="set by the piloting bots; flagged in the data")
+    device: DeviceInfo | None = Field(None, description="the browser window and pointers, as "
+                                      "the welcome page measures them; checked against the "
+                                      "study's device policy (none: not checked)")
 
 
 class EntryResponse(BaseModel):
@@ -41,6 +46,15 @@ class AnswersRequest(Strict):
 
 class RankingRequest(Strict):
     ranking: list[str] = Field(max_length=50, description="condition ids, best first")
+    confirm_unchanged: bool = Field(default=False, strict=True, description="true: the "
+                                    "participant confirmed the order the page started in")
+
+
+class ComprehensionResult(BaseModel):
+    attempt: int = Field(description="the try just graded, from 1")
+    passed: bool
+    wrong: list[str] = Field(description="the questions answered wrong")
+    next: str = Field(description="advance, retry, or the status the participation ended with")
 
 
 class EventRequest(Strict):

@@ -1,4 +1,5 @@
-"""Valid but random questionnaire answers and rankings, from the definitions in the page JSON.
+"""Valid but random questionnaire answers, rankings and comprehension-check tries, from the
+definitions in the page JSON.
 
 A bot reads the instrument exactly as the browser does (``page["instrument"]``: items with
 ``type``, ``points``, ``options``, ``min``/``max``/``integer``, ``max_length``, ``required``) and
@@ -10,7 +11,7 @@ from __future__ import annotations
 
 import math
 import random
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from typing import Any
 
 OPTIONAL_ANSWER_SHARE = 0.5  # bots leave some optional items blank, as people do
@@ -66,3 +67,26 @@ def random_ranking(conditions: Sequence[Mapping[str, Any]], rng: random.Random) 
     ids = [str(c["id"]) for c in conditions]
     rng.shuffle(ids)
     return ids
+
+
+def comprehension_answers(instrument: Mapping[str, Any], previous: Mapping[str, Any],
+                          wrong: Collection[str], tried: dict[str, set[str]],
+                          rng: random.Random) -> dict[str, Any]:
+    """One try of a comprehension check whose right answers the bot is not told: the first
+    try at random; after a wrong try the answers that were right again and, for each question
+    in ``wrong``, an option not tried yet. ``previous`` is the last try's answers; ``tried``
+    (question id -> values given so far) is updated."""
+    answers: dict[str, Any] = {}
+    for item in instrument["items"]:
+        item_id = str(item["id"])
+        seen = tried.setdefault(item_id, set())
+        if item_id in previous and item_id not in wrong:
+            answers[item_id] = previous[item_id]
+        elif item["type"] == "single_choice":
+            values = [str(option["value"]) for option in item["options"]]
+            fresh = [value for value in values if value not in seen]
+            answers[item_id] = rng.choice(fresh or values)
+        else:  # not a check question (the server grades single choices only): any answer
+            answers[item_id] = _answer(item, rng)
+        seen.add(str(answers[item_id]))
+    return answers

@@ -4,7 +4,8 @@ The bot uses only the participant API, as a browser would: it never reads the da
 requests are handled as a careful client does: a network error or a 5xx is retried with the
 same body (turns are idempotent by sequence number, so a retried move is never applied twice);
 ``409 stale_sequence`` resyncs the round from the server; anything else stops the bot and is
-recorded as its failure.
+recorded as its failure, as is a participation the server ended early ("bot ended
+failed_checks": a comprehension check whose tries ran out, failed attention checks).
 """
 
 from __future__ import annotations
@@ -18,7 +19,12 @@ from typing import Any
 
 import httpx
 
-from backend.bots.answers import UnknownItemType, random_answers, random_ranking
+from backend.bots.answers import (
+    UnknownItemType,
+    comprehension_answers,
+    random_answers,
+    random_ranking,
+)
 from backend.bots.player import RoundPlayer, http_action
 from backend.bots.records import RoundRecord, TurnRecord
 from backend.humans.population import HumanFactory
@@ -29,6 +35,8 @@ MAX_PAGES = 500
 MAX_RESYNCS = 5  # per round: more means something else is playing this participant
 # the recruitment parameters studies usually capture; the server keeps only its study's own
 RECRUITMENT_PARAMS = ("PROLIFIC_PID", "STUDY_ID", "SESSION_ID", "id")
+# a participation that has ended other than by completing (the server's flow.ENDED)
+ENDED_STATUSES = ("declined", "withdrawn", "timed_out", "screened_out", "failed_checks")
 
 Json = dict[str, Any]
 
@@ -135,6 +143,14 @@ class Api:
             return _json_of(response, method, path, retried=attempt > 1)
 
 
+def _check_not_ended(page: Json) -> None:
+    """Stop when the server has ended the participation (its page then says how)."""
+    status = page.get("status")
+    if status in ENDED_STATUSES:
+        raise BotFailed(f"bot ended {status}", f"the participation ended ({status}) on the "
+                        f"{page.get('kind')} page")
+
+
 def _told_to_wait(response: httpx.Response) -> bool:
     """A 503 that is the study's holding page (every place taken), not a failure: the caller
     waits as long as the server asks, as a participant's holding page does."""
@@ -174,6 +190,9 @@ class BotParticipant:
         # later, so two runs differ only where the server answered differently
         self.answer_rng = random.Random(f"bots:{seed}:{index}:answers")
         self.result = BotResult(index=index, population=factory.label)
+        # the comprehension check: the last try's answers, and every value given per question
+        self.check_answers: dict[str, Any] = {}
+        self.check_tried: dict[str, set[str]] = {}
 
     @property
     def bot_id(self) -> str:
@@ -224,11 +243,20 @@ class BotParticipant:
         page: Json = entry["page"]
         for _ in range(MAX_PAGES):
             self._check_stop()
+            _check_not_ended(page)
             if page["kind"] == "complete":
                 self.result.completion_code = page.get("completion_code")
                 self.result.completed = True
                 return
-            page = self._answer(api, page)
+            try:
+                page = self._answer(api, page)
+            except ApiError as error:
+                if error.code != "participation_ended":
+                    raise
+                detail = error.detail if isinstance(error.detail, dict) else {}
+                status = detail.get("status") or "participation_ended"
+                raise BotFailed(f"bot ended {status}", "the server ended this participation "
+                                f"({error.failure.message})") from None
         raise BotFailed("bot too_many_pages", f"not complete after {MAX_PAGES} pages")
 
     def _answer(self, api: Api, page: Json) -> Json:
@@ -240,8 +268,10 @@ class BotParticipant:
             answers = random_answers(instrument, self.answer_rng)
             return self._submit(api, f"/api/v1/me/questionnaires/{instrument['id']}",
                                 {"answers": answers})
-        if kind == "instructions":
+        if kind in ("instructions", "transition", "debrief"):
             return self._submit(api, "/api/v1/me/continue", None)
+        if kind == "comprehension":
+            return self._comprehension(api, page)
         if kind == "round":
             self._play_round(api, page)
             return self._submit(api, "/api/v1/me/continue", None)
@@ -249,9 +279,25 @@ class BotParticipant:
             conditions = page["conditions"]
             self.result.condition_ids.update({str(c["label"]): str(c["id"])
                                               for c in conditions})
+            ranking = random_ranking(conditions, self.answer_rng)
+            # the list starts in the participant's own order: keeping it must be confirmed
+            unchanged = ranking == [str(c["id"]) for c in conditions]
             return self._submit(api, "/api/v1/me/ranking",
-                                {"ranking": random_ranking(conditions, self.answer_rng)})
+                                {"ranking": ranking, "confirm_unchanged": unchanged})
         raise BotFailed("bot unknown_page", f"the bots do not know the page kind {kind!r}")
+
+    def _comprehension(self, api: Api, page: Json) -> Json:
+        """One try of the comprehension check (the page does not carry the right answers):
+        after a wrong try, the right answers again and untried options for the wrong ones.
+        The reply is the try's result and the next page (the check again, or an ended
+        participation when the tries are used up)."""
+        wrong = set(page.get("wrong") or ()) if int(page.get("attempt") or 1) > 1 else set()
+        answers = comprehension_answers(page["instrument"], self.check_answers, wrong,
+                                        self.check_tried, self.answer_rng)
+        self.check_answers = answers
+        reply = self._submit(api, "/api/v1/me/comprehension", {"answers": answers})
+        # a retried try that was applied comes back as the current page (from _submit)
+        return reply["page"] if "result" in reply else reply
 
     def _check_stop(self) -> None:
         if self.stop.is_set():

@@ -16,7 +16,15 @@ from sqlalchemy import ColumnElement, Select, and_, false, func, select
 from sqlalchemy.engine import Row
 from sqlalchemy.orm import Session
 
-from backend.db.models import Event, Participant, QuestionnaireResponse, Round, Step, Study
+from backend.db.models import (
+    Event,
+    PageVisit,
+    Participant,
+    QuestionnaireResponse,
+    Round,
+    Step,
+    Study,
+)
 
 BATCH_ROWS = 500
 RANKING_INSTRUMENT = "ranking"  # how flow.submit_ranking stores a ranking's rows
@@ -76,7 +84,8 @@ def participant_rows(session: Session, slug: str, *, include_bots: bool,
         Participant.counterbalance_index, Participant.condition_order, Participant.map_order,
         Participant.external_id, Participant.recruitment, Participant.created_at,
         Participant.consented_at, Participant.completed_at, Participant.ended_at,
-        Participant.last_seen_at, Participant.user_agent)
+        Participant.last_seen_at, Participant.user_agent, Participant.checks,
+        Participant.device, Participant.plan)
         .join(Study, Participant.study_id == Study.id)
         .where(*_in_export(slug, include_bots, include_pilots))
         .order_by(Participant.id))
@@ -151,3 +160,14 @@ def event_rows(session: Session, slug: str, *, include_bots: bool,
         .join(Participant, Event.participant_id == Participant.id)
         .where(*_in_export(slug, include_bots, include_pilots))
         .order_by(Event.id))
+
+
+def page_visit_rows(session: Session, slug: str, *, include_bots: bool,
+                    include_pilots: bool) -> Iterator[Row[Any]]:
+    return _stream(session, select(
+        Participant.public_id, PageVisit.page_index, PageVisit.kind, PageVisit.name,
+        PageVisit.entered_at, PageVisit.left_at, PageVisit.active_ms, PageVisit.hidden_ms,
+        PageVisit.shown_count)
+        .join(Participant, PageVisit.participant_id == Participant.id)
+        .where(*_in_export(slug, include_bots, include_pilots))
+        .order_by(PageVisit.participant_id, PageVisit.page_index))

@@ -2,7 +2,8 @@
 
 Tables: studies (an exact config snapshot + its hash), participants, rounds, steps (one row per
 turn, written in the transaction that advances the game), questionnaire_responses (one row per
-item) and events (page shown, reload, focus lost, resumed). Times are timezone-aware UTC.
+item), events (page shown, reload, focus lost, resumed) and page_visits (time on each page).
+Times are timezone-aware UTC.
 The schema itself is built by the Alembic migrations in ``migrations/``, never ``create_all``.
 """
 
@@ -85,6 +86,10 @@ class Participant(Base):
     is_bot: Mapped[bool] = mapped_column(Boolean, default=False)
     is_pilot: Mapped[bool] = mapped_column(Boolean, default=False)
     user_agent: Mapped[str | None] = mapped_column(String(400))
+    # the browser window measured on the welcome page (size, pointer, touch), as checked
+    device: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    # comprehension tries and wrong answers, attention-check failures (``flow`` keeps it)
+    checks: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
     consented_at: Mapped[datetime | None] = mapped_column()
     completed_at: Mapped[datetime | None] = mapped_column()
@@ -187,6 +192,26 @@ class Event(Base):
     detail: Mapped[dict[str, Any]] = mapped_column(JSON, default=dict)
     client_time: Mapped[datetime | None] = mapped_column()
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class PageVisit(Base):
+    """The time a participant spent on one page of their plan: when the server first showed
+    it and when they left it (server clock), and the browser's active time on it (visible and
+    focused), summed over reloads."""
+
+    __tablename__ = "page_visits"
+    __table_args__ = (UniqueConstraint("participant_id", "page_index"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    participant_id: Mapped[int] = mapped_column(ForeignKey("participants.id"), index=True)
+    page_index: Mapped[int] = mapped_column(Integer)  # 0.. in the participant's plan
+    kind: Mapped[str] = mapped_column(String(20))  # consent, questionnaire, round, ...
+    name: Mapped[str | None] = mapped_column(String(60))  # the instrument, round or transition
+    entered_at: Mapped[datetime] = mapped_column(default=utcnow)
+    left_at: Mapped[datetime | None] = mapped_column()
+    active_ms: Mapped[float | None] = mapped_column(Float)
+    hidden_ms: Mapped[float | None] = mapped_column(Float)
+    shown_count: Mapped[int] = mapped_column(Integer, default=1)  # >1: reloaded or reopened
 
 
 class AdminSession(Base):

@@ -7,9 +7,18 @@ from datetime import datetime
 from typing import Any
 
 from sqlalchemy import CursorResult, delete, func, or_, select, update
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from backend.db.models import Event, Participant, QuestionnaireResponse, Round, Step, Study
+from backend.db.models import (
+    Event,
+    PageVisit,
+    Participant,
+    QuestionnaireResponse,
+    Round,
+    Step,
+    Study,
+)
 
 ACTIVE_STATUSES = ("started", "consented", "playing", "post_study")
 
@@ -162,6 +171,20 @@ def add_answers(session: Session, rows: Iterable[QuestionnaireResponse]) -> None
     session.add_all(list(rows))
 
 
+def add_answers_once(session: Session, rows: Iterable[QuestionnaireResponse]) -> bool:
+    """Insert answers unless the same ones (participant, instrument, context, item) are
+    already stored: False then, and nothing of them is written."""
+    savepoint = session.begin_nested()
+    try:
+        session.add_all(list(rows))
+        session.flush()
+    except IntegrityError:
+        savepoint.rollback()
+        return False
+    savepoint.commit()
+    return True
+
+
 def add_event(session: Session, event: Event) -> None:
     session.add(event)
 
@@ -169,6 +192,38 @@ def add_event(session: Session, event: Event) -> None:
 def events_of(session: Session, participant_id: int) -> Sequence[Event]:
     return session.scalars(select(Event).where(Event.participant_id == participant_id)
                            .order_by(Event.id)).all()
+
+
+# --- time on pages ---------------------------------------------------------------------------
+def page_visit(session: Session, participant_id: int, page_index: int) -> PageVisit | None:
+    return session.scalars(select(PageVisit).where(
+        PageVisit.participant_id == participant_id, PageVisit.page_index == page_index)).first()
+
+
+def visits_of(session: Session, participant_id: int) -> Sequence[PageVisit]:
+    return session.scalars(select(PageVisit).where(PageVisit.participant_id == participant_id)
+                           .order_by(PageVisit.page_index)).all()
+
+
+def close_visit(session: Session, participant_id: int, page_index: int, at: datetime) -> None:
+    """The participant left this page (first time only: a later look does not move it)."""
+    session.execute(update(PageVisit).where(
+        PageVisit.participant_id == participant_id, PageVisit.page_index == page_index,
+        PageVisit.left_at.is_(None)).values(left_at=at)
+        .execution_options(synchronize_session=False))
+
+
+def add_visit_time(session: Session, participant_id: int, page_index: int, *,
+                   active_ms: float, hidden_ms: float, shown: int) -> bool:
+    """Add a browser's report (time since its last report) to a page's visit, in one
+    statement, so that two reports arriving together both count."""
+    result = session.execute(update(PageVisit).where(
+        PageVisit.participant_id == participant_id, PageVisit.page_index == page_index)
+        .values(active_ms=func.coalesce(PageVisit.active_ms, 0.0) + active_ms,
+                hidden_ms=func.coalesce(PageVisit.hidden_ms, 0.0) + hidden_ms,
+                shown_count=PageVisit.shown_count + shown)
+        .execution_options(synchronize_session=False))
+    return bool(getattr(result, "rowcount", 0) == 1)
 
 
 def delete_participant_data(session: Session, participant_id: int) -> dict[str, int]:
@@ -181,6 +236,7 @@ def delete_participant_data(session: Session, participant_id: int) -> dict[str, 
         "answers": delete(QuestionnaireResponse).where(
             QuestionnaireResponse.participant_id == participant_id),
         "events": delete(Event).where(Event.participant_id == participant_id),
+        "page_visits": delete(PageVisit).where(PageVisit.participant_id == participant_id),
     }
     counts = {}
     for name, statement in statements.items():  # steps before their rounds

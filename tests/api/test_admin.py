@@ -20,7 +20,7 @@ from tests.api.admin_helpers import (
     sign_in,
     snapshot,
 )
-from tests.api.walker import play_round, valid_answers
+from tests.api.walker import answer_page, play_round
 
 
 # --- recruitment switches -------------------------------------------------------------------------
@@ -90,23 +90,13 @@ def walk_to_main_round(client: TestClient, recruitment: dict[str, str] | None = 
         kind = page["kind"]
         if kind == "round" and page["round_kind"] == "main":
             return page, headers, entry["participant_code"]
-        if kind == "consent":
-            reply = client.post("/api/v1/me/consent", json={"agree": True}, headers=headers)
-        elif kind == "questionnaire":
-            answers = valid_answers(page["instrument"])
-            answers.update({item["id"]: free_text for item in page["instrument"]["items"]
-                            if item["type"] == "text"})
-            reply = client.post(f"/api/v1/me/questionnaires/{page['instrument']['id']}",
-                                json={"answers": answers}, headers=headers)
-        elif kind == "instructions":
-            reply = client.post("/api/v1/me/continue", headers=headers)
-        elif kind == "round":
+        if kind == "round":
             play_round(client, page, headers)
             reply = client.post("/api/v1/me/continue", headers=headers)
+            assert reply.status_code == 200, reply.text
+            page = reply.json()
         else:
-            raise AssertionError(f"unexpected page {kind}")
-        assert reply.status_code == 200, reply.text
-        page = reply.json()
+            page = answer_page(client, page, headers, free_text)
     raise AssertionError("never reached a main round")
 
 

@@ -14,7 +14,7 @@ from backend.domain import Game, RoundParams, WorldState
 from backend.domain.grid import cells_of
 from backend.settings import Settings
 from backend.study.decisions.engine import grid_for
-from tests.api.walker import greedy_move, valid_answers, walk
+from tests.api.walker import answer_page, greedy_move, walk
 
 # anything that would tell the participant the truth or the robot's mind
 HIDDEN_KEYS = {"slippery", "true_slippery", "robot_believed", "belief", "policy_state", "world",
@@ -94,12 +94,7 @@ def _enter(client: TestClient, **recruitment: str) -> dict[str, str]:
 def _to_first_round(client: TestClient, headers: dict[str, str]) -> dict[str, Any]:
     page = client.post("/api/v1/me/consent", json={"agree": True}, headers=headers).json()
     while page["kind"] != "round":
-        if page["kind"] == "questionnaire":
-            page = client.post(f"/api/v1/me/questionnaires/{page['instrument']['id']}",
-                               json={"answers": valid_answers(page["instrument"])},
-                               headers=headers).json()
-        else:
-            page = client.post("/api/v1/me/continue", headers=headers).json()
+        page = answer_page(client, page, headers)
     return page
 
 

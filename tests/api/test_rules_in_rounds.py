@@ -17,7 +17,7 @@ from backend.db.models import Round
 from backend.settings import Settings
 from backend.study.participation.game import game_for
 from tests.api.test_flow import sessions
-from tests.api.walker import valid_answers
+from tests.api.walker import answer_page, valid_answers
 
 CEDES = re.compile(r'<p id="how-robot-cedes">(.*?)</p>', re.S)
 DEMO_RULES = ("  cede_after_interruption: true", "  cede_after_detection: true")
@@ -50,8 +50,8 @@ def _instructions_and_first_round(client: TestClient) -> tuple[str | None, Any]:
     html = client.get("/play")
     assert html.status_code == 200 and "What the robot may do" in html.text
     found = CEDES.search(html.text)
-    while page["kind"] != "round":  # the demo round comes right after the instructions
-        page = client.post("/api/v1/me/continue").json()
+    while page["kind"] != "round":  # the demo round comes after the instructions and checks
+        page = answer_page(client, page, {})
     board = page["board"]
     with sessions(client)() as session:
         round_ = session.scalars(select(Round).where(Round.id == board["round_id"])).one()

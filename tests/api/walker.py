@@ -8,6 +8,8 @@ from typing import Any
 from fastapi.testclient import TestClient
 
 from backend.domain.grid import Direction
+from backend.study.definitions import INSTRUMENTS_DIR
+from backend.study.definitions.instruments import SingleChoiceItem, load_instrument
 
 STEP = {Direction.UP: (-1, 0), Direction.RIGHT: (0, 1), Direction.DOWN: (1, 0),
         Direction.LEFT: (0, -1)}
@@ -26,6 +28,45 @@ def valid_answers(instrument: dict[str, Any]) -> dict[str, Any]:
         else:
             answers[item["id"]] = "no comment"
     return answers
+
+
+def right_answers(instrument: dict[str, Any]) -> dict[str, Any]:
+    """A comprehension check answered as someone who read the instructions would (from the
+    instrument's file: the page does not carry the right answers)."""
+    defined = load_instrument(INSTRUMENTS_DIR / f"{instrument['id']}.yaml")
+    return {item.id: item.correct for item in defined.items
+            if isinstance(item, SingleChoiceItem)}
+
+
+def answer_page(client: TestClient, page: dict[str, Any], headers: dict[str, str],
+                free_text: str = "no comment") -> dict[str, Any]:
+    """Answer one page that is not a round as a careful participant does; the next page."""
+    kind = page["kind"]
+    if kind == "consent":
+        reply = client.post("/api/v1/me/consent", json={"agree": True}, headers=headers)
+    elif kind == "questionnaire":
+        instrument = page["instrument"]
+        answers = valid_answers(instrument)
+        answers.update({item["id"]: free_text for item in instrument["items"]
+                        if item["type"] == "text"})
+        reply = client.post(f"/api/v1/me/questionnaires/{instrument['id']}",
+                            json={"answers": answers}, headers=headers)
+    elif kind == "comprehension":
+        reply = client.post("/api/v1/me/comprehension", headers=headers,
+                            json={"answers": right_answers(page["instrument"])})
+        assert reply.status_code == 200, reply.text
+        assert reply.json()["result"]["passed"], reply.text
+        return dict(reply.json()["page"])
+    elif kind in ("instructions", "transition", "debrief"):
+        reply = client.post("/api/v1/me/continue", headers=headers)
+    elif kind == "ranking":
+        ids = [c["id"] for c in page["conditions"]]
+        reply = client.post("/api/v1/me/ranking", headers=headers,
+                            json={"ranking": ids[::-1], "confirm_unchanged": True})
+    else:
+        raise AssertionError(f"unexpected page {kind}")
+    assert reply.status_code == 200, reply.text
+    return dict(reply.json())
 
 
 def distances_to_goal(board: dict[str, Any], avoid: set[int]) -> dict[int, int]:
@@ -101,27 +142,15 @@ def walk(client: TestClient, slug: str, recruitment: dict[str, str] | None = Non
         kind = page["kind"]
         if kind == "complete":
             return page, headers, seen
-        if kind == "consent":
-            reply = client.post("/api/v1/me/consent", json={"agree": True}, headers=headers)
-        elif kind == "questionnaire":
-            instrument = page["instrument"]
-            reply = client.post(f"/api/v1/me/questionnaires/{instrument['id']}",
-                                json={"answers": valid_answers(instrument)}, headers=headers)
-        elif kind in ("instructions",):
-            reply = client.post("/api/v1/me/continue", headers=headers)
-        elif kind == "round":
+        if kind == "round":
             final = play_round(client, page, headers, log=seen)
             seen.append({"kind": "round_end", "board": final})
             started = client.post("/api/v1/me/round", headers=headers)
             assert started.status_code == 200 and started.json() == final
             reply = client.post("/api/v1/me/continue", headers=headers)
-        elif kind == "ranking":
-            ids = [c["id"] for c in page["conditions"]]
-            reply = client.post("/api/v1/me/ranking", json={"ranking": ids[::-1]},
-                                headers=headers)
+            assert reply.status_code == 200, reply.text
+            page = reply.json()
         else:
-            raise AssertionError(f"unexpected page {kind}")
-        assert reply.status_code == 200, reply.text
-        page = reply.json()
+            page = answer_page(client, page, headers)
         seen.append(page)
     raise AssertionError("the study never completed")

@@ -9,7 +9,7 @@ from typing import Any
 import pytest
 from playwright.sync_api import Page, Route, expect
 
-from tests.api.walker import distances_to_goal, greedy_move
+from tests.api.walker import distances_to_goal, greedy_move, right_answers
 from tests.browser.conftest import LiveServer
 from tests.browser.flow_driver import (
     ARROWS,
@@ -24,26 +24,37 @@ from tests.browser.flow_driver import (
 )
 
 
+def _choose(page: Page, mode: Mode, name: str, value: str) -> None:
+    """Select the radio ``value`` of the group ``name``: clicked, or reached with Tab and
+    picked with Space and the arrow keys."""
+    selector = f"input[name='{name}'][value='{value}']"
+    if mode == "keyboard":
+        tab_to(page, f"input[name='{name}']")
+        page.keyboard.press("Space")  # selects the focused radio
+        for _ in range(20):
+            if page.is_checked(selector):
+                break
+            page.keyboard.press("ArrowRight")
+    else:
+        page.click(selector)
+    assert page.is_checked(selector)
+
+
+def _page_data(page: Page) -> dict[str, Any]:
+    data: dict[str, Any] = page.evaluate(
+        "() => JSON.parse(document.getElementById('page-data').textContent)")
+    return data
+
+
 def _fill_questionnaire(page: Page, mode: Mode) -> None:
     """Answer every item validly: the highest scale point, the first option, 30 for numbers."""
-    items: list[dict[str, Any]] = page.evaluate(
-        "() => JSON.parse(document.getElementById('page-data').textContent).instrument.items")
+    items: list[dict[str, Any]] = _page_data(page)["instrument"]["items"]
     for item in items:
         name, kind = item["id"], item["type"]
         if kind in ("likert", "semantic_differential", "single_choice"):
             value = (str(item["points"]) if kind != "single_choice"
                      else str(item["options"][0]["value"]))
-            selector = f"input[name='{name}'][value='{value}']"
-            if mode == "keyboard":
-                tab_to(page, f"input[name='{name}']")
-                page.keyboard.press("Space")  # selects the focused radio
-                for _ in range(20):
-                    if page.is_checked(selector):
-                        break
-                    page.keyboard.press("ArrowRight")
-            else:
-                page.click(selector)
-            assert page.is_checked(selector)
+            _choose(page, mode, name, value)
         elif kind == "number":
             if mode == "keyboard":
                 tab_to(page, f"input[name='{name}']")
@@ -54,8 +65,39 @@ def _fill_questionnaire(page: Page, mode: Mode) -> None:
     press(page, mode, "#submit")
 
 
-def _rank(page: Page, mode: Mode) -> None:
+def comprehension_answers(page: Page, wrong: int = 0) -> dict[str, str]:
+    """The right answers to the comprehension check on the page (from the instrument's file,
+    as tests/api/walker.py::right_answers reads them: the page does not carry them), with the
+    first ``wrong`` questions answered wrongly instead."""
+    instrument = _page_data(page)["instrument"]
+    right = right_answers(instrument)
+    answers: dict[str, str] = {}
+    for number, item in enumerate(instrument["items"]):
+        correct = str(right[item["id"]])
+        if number < wrong:
+            correct = next(str(o["value"]) for o in item["options"]
+                           if str(o["value"]) != correct)
+        answers[item["id"]] = correct
+    return answers
+
+
+def _answer_comprehension(page: Page, mode: Mode, wrong: int = 0) -> None:
+    """Answer the check (right, but for the first ``wrong`` questions) and send it; a retry
+    page keeps the right answers of the last try checked, which are left as they are."""
+    for name, value in comprehension_answers(page, wrong).items():
+        if not page.is_checked(f"input[name='{name}'][value='{value}']"):
+            _choose(page, mode, name, value)
+    press(page, mode, "#submit")
+
+
+def _rank(page: Page, mode: Mode, keep_order: bool = False) -> None:
+    """Move the first robot to the bottom and send the list; with ``keep_order`` send the
+    list untouched, which first asks in a dialog (answered "Yes, submit it")."""
     rows = page.locator("#ranking [data-condition]")
+    if keep_order:
+        press(page, mode, "#submit")
+        confirm_unchanged(page, mode)
+        return
     first = rows.nth(0).get_attribute("data-condition")
     last_index = rows.count() - 1
     if mode == "keyboard":
@@ -64,6 +106,32 @@ def _rank(page: Page, mode: Mode) -> None:
         rows.nth(0).drag_to(rows.nth(last_index))
     expect(rows.nth(0)).not_to_have_attribute("data-condition", str(first))
     press(page, mode, "#submit")
+    expect(page.locator("#unchanged-dialog")).to_be_hidden()  # a changed list is not asked about
+
+
+def confirm_unchanged(page: Page, mode: Mode) -> None:
+    """The dialog an untouched ranking opens: "Yes, submit it"."""
+    dialog = page.locator("#unchanged-dialog")
+    expect(dialog).to_be_visible()
+    expect(page.locator("#unchanged-no")).to_be_focused()
+    press(page, mode, "#unchanged-yes")
+
+
+def answer_page(page: Page, mode: Mode, kind: str) -> None:
+    """Answer one page that is not a round as a careful participant does (call it inside
+    ``with next_page(page)``)."""
+    if kind == "consent":
+        press(page, mode, "#agree")
+    elif kind == "questionnaire":
+        _fill_questionnaire(page, mode)
+    elif kind == "comprehension":
+        _answer_comprehension(page, mode)
+    elif kind in ("instructions", "transition", "debrief", "round"):
+        press(page, mode, "#continue")
+    elif kind == "ranking":
+        _rank(page, mode)
+    else:
+        raise AssertionError(f"unexpected page {kind}")
 
 
 def complete_study(page: Page, server: LiveServer, mode: Mode, shots: Path | None,
@@ -87,16 +155,7 @@ def complete_study(page: Page, server: LiveServer, mode: Mode, shots: Path | Non
         if kind == "round":
             play_round(page, mode, shots, label)
         with next_page(page):
-            if kind == "consent":
-                press(page, mode, "#agree")
-            elif kind == "questionnaire":
-                _fill_questionnaire(page, mode)
-            elif kind in ("instructions", "round"):
-                press(page, mode, "#continue")
-            elif kind == "ranking":
-                _rank(page, mode)
-            else:
-                raise AssertionError(f"unexpected page {kind}")
+            answer_page(page, mode, kind)
     raise AssertionError("the study did not complete")
 
 
@@ -124,8 +183,9 @@ def test_a_participant_completes_the_demo_with_only_one_input_device(
     # the keyboard walk also saves a screenshot of every page type for review
     seen = complete_study(page, live_server, mode, shots if mode == "keyboard" else None,
                           pid=f"walk-{mode}")
-    assert {"consent", "questionnaire", "instructions", "round", "ranking",
-            "complete"} <= set(seen)
+    assert {"consent", "questionnaire", "instructions", "comprehension", "transition",
+            "round", "ranking", "debrief", "complete"} <= set(seen)
+    assert seen["comprehension"] == 1  # answered right at the first try
     expect(page.locator("#completion-code")).to_have_text("DEMO2024")
     status, rounds, finished, steps = _participant(live_server, f"walk-{mode}")
     assert status == "completed"
@@ -161,12 +221,7 @@ def _into_first_round(page: Page, server: LiveServer, pid: str) -> None:
             page.wait_for_selector("body[data-ready='1']")
             return
         with next_page(page):
-            if kind == "consent":
-                page.click("#agree")
-            elif kind == "questionnaire":
-                _fill_questionnaire(page, "mouse")
-            else:
-                page.click("#continue")
+            answer_page(page, "mouse", kind)
     raise AssertionError("no round reached")
 
 

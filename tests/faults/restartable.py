@@ -23,6 +23,7 @@ def write_crash_study(folder: Path, *, slug: str = "crash", n_sims: int = 30,
     study = yaml.safe_load((ROOT / "study_config" / "demo.yaml").read_text())
     study.update(slug=slug, allow_repeat_participation=True,
                  questionnaires={"pre_study": [], "post_round": [], "post_study_ranking": True})
+    study.pop("attention_checks")  # they live in the questionnaires left out here
     planner: dict[str, object] = {"n_sims": n_sims, "world_model": "belief", "explain": True}
     if max_time_s is not None:
         planner["max_time_s"] = max_time_s

@@ -6,6 +6,8 @@ from typing import Any
 
 from fastapi.testclient import TestClient
 
+from tests.api.walker import answer_page
+
 
 def enter_first_round(client: TestClient, slug: str, external_id: str) -> dict[str, Any]:
     """The board of the participant's first round (the client is signed in as them)."""
@@ -18,11 +20,7 @@ def enter_first_round(client: TestClient, slug: str, external_id: str) -> dict[s
     for _ in range(10):
         if page["kind"] == "round":
             return dict(page["board"])
-        path = "/api/v1/me/consent" if page["kind"] == "consent" else "/api/v1/me/continue"
-        body = {"agree": True} if page["kind"] == "consent" else None
-        reply = client.post(path, json=body)
-        assert reply.is_success, reply.text
-        page = reply.json()
+        page = answer_page(client, page, {})  # signed in through the client's headers
     raise AssertionError(f"no round page reached; last page {page['kind']}")
 
 

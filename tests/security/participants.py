@@ -6,7 +6,7 @@ from typing import Any
 
 from fastapi.testclient import TestClient
 
-from tests.api.walker import valid_answers
+from tests.api.walker import answer_page
 
 
 def enter(client: TestClient, slug: str = "demo") -> tuple[str, dict[str, str]]:
@@ -18,16 +18,9 @@ def enter(client: TestClient, slug: str = "demo") -> tuple[str, dict[str, str]]:
 
 def to_first_round(client: TestClient, headers: dict[str, str]) -> dict[str, Any]:
     """Consent, answer and continue until the first round; returns its page."""
-    reply = client.post("/api/v1/me/consent", json={"agree": True}, headers=headers)
+    page: dict[str, Any] = client.get("/api/v1/me", headers=headers).json()
     for _ in range(50):
-        assert reply.status_code == 200, reply.text
-        page: dict[str, Any] = reply.json()
         if page["kind"] == "round":
             return page
-        if page["kind"] == "questionnaire":
-            reply = client.post(f"/api/v1/me/questionnaires/{page['instrument']['id']}",
-                                json={"answers": valid_answers(page["instrument"])},
-                                headers=headers)
-        else:
-            reply = client.post("/api/v1/me/continue", headers=headers)
+        page = answer_page(client, page, headers)
     raise AssertionError("no round reached")

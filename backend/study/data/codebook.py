@@ -50,6 +50,8 @@ def _lower(names: Iterable[str]) -> tuple[str, ...]:
 
 STATUSES = (*ACTIVE_STATUSES, "completed", *ENDED)
 ROUND_KINDS = ("demo", "practice", "main")
+PAGE_KINDS = ("consent", "questionnaire", "instructions", "comprehension", "transition",
+              "round", "ranking", "debrief", "complete")
 INTERVENTIONS = tuple(a.name.lower() for a in RobotAction if a.intervenes)
 
 
@@ -96,11 +98,24 @@ FILES: dict[str, tuple[Column, ...]] = {
         _t("created_at", "entry"),
         _t("consented_at", "consent given"),
         _t("completed_at", "completion page reached"),
-        _t("ended_at", "declined, withdrew or timed out"),
+        _t("ended_at", "declined, withdrew, timed out, screened out or failed the checks"),
         _t("last_seen_at", "last request from the participant"),
         _n("duration_s", "from entry to completion (or to the end of an ended "
                          "participation); empty while still in progress", "s"),
         _s("user_agent", "the browser's user agent at entry", free=True),
+        _i("comprehension_attempts", "tries at the comprehension check; empty if the study "
+                                     "has none or it was not reached"),
+        _b("comprehension_passed", "the last try had every answer right (false: the tries "
+                                   "ran out)"),
+        _i("attention_checks_failed", "attention checks answered other than instructed; "
+                                      "empty before the first check"),
+        _i("attention_checks_passed", "attention checks answered as instructed"),
+        _s("attention_failed_ids", "the failed checks' ids (study config "
+                                   "attention_checks.items), ';'-joined"),
+        _s("ranking_start_order", "the robots in the order the ranking page showed them "
+                                  "first (random per participant), ';'-joined ids"),
+        _s("device_json", "the browser window measured at entry: width, height (CSS pixels), "
+                          "pointer, touch (JSON object)", free=True),
     ),
     "rounds": (
         ROUND_ID,
@@ -203,11 +218,27 @@ FILES: dict[str, tuple[Column, ...]] = {
     "events": (
         _i("event_id", "the event's id"),
         PARTICIPANT_ID,
-        _s("kind", "what the browser reported", EVENT_KINDS),
+        _s("kind", "what the browser reported",
+           tuple(k for k in EVENT_KINDS if k != "page_time")),  # page times: pages.csv
         _s("page", "the page it happened on, as the browser named it", free=True),
         _s("detail_json", "details the browser sent (JSON object)", free=True),
         _t("client_time", "the browser's clock at the event"),
         _t("created_at", "event stored by the server"),
+    ),
+    "pages": (
+        PARTICIPANT_ID,
+        _i("page_number", "the page's position in the participant's plan, from 1 (the "
+                          "progress bar's page number)"),
+        _s("kind", "the kind of page", PAGE_KINDS),
+        _s("name", "its instrument, round (round_<index>) or transition; empty otherwise"),
+        _t("entered_at", "the server first showed the page"),
+        _t("left_at", "the participant went on from it (or ended there)"),
+        _n("server_s", "left_at minus entered_at", "s"),
+        _n("active_s", "time the page was visible and focused in the browser, summed over "
+                       "reloads (as the browser reported it)", "s"),
+        _n("hidden_s", "time the page was open but hidden or unfocused", "s"),
+        _i("shown_count", "page loads the browser reported (more than 1: reloaded or "
+                          "reopened)"),
     ),
     "codebook": (
         _s("file", "the file the column is in"),

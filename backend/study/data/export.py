@@ -37,6 +37,7 @@ from backend.study.data.codebook import (
     iso_utc,
     joined,
 )
+from backend.study.data.pages import page_rows, participant_extras, seconds
 from backend.study.data.scoring import Answer, reverse_keyed, scores_by_participant
 from backend.study.definitions import INSTRUMENTS_DIR
 from backend.study.definitions.instruments import Instrument, load_instruments
@@ -95,13 +96,6 @@ def condition_labels(config: Mapping[str, Any]) -> dict[str, str]:
 
 
 # --- values -----------------------------------------------------------------------------
-def _seconds(start: datetime | None, end: datetime | None) -> float | None:
-    begin, finish = as_utc(start), as_utc(end)
-    if begin is None or finish is None:
-        return None
-    return round((finish - begin).total_seconds(), 3)
-
-
 def _compliance(belief: Mapping[str, Any] | None) -> dict[str, float | None]:
     means = belief.get("mean_compliance") if isinstance(belief, Mapping) else None
     per_kind: dict[str, float | None] = {
@@ -124,8 +118,8 @@ def _participants(session: Session, ex: _Export) -> Rows:
             "created_at": as_utc(r.created_at), "consented_at": as_utc(r.consented_at),
             "completed_at": as_utc(r.completed_at), "ended_at": as_utc(r.ended_at),
             "last_seen_at": as_utc(r.last_seen_at),
-            "duration_s": _seconds(r.created_at, r.completed_at or r.ended_at),
-            "user_agent": r.user_agent,
+            "duration_s": seconds(r.created_at, r.completed_at or r.ended_at),
+            "user_agent": r.user_agent, **participant_extras(r),
         }
 
 
@@ -140,7 +134,7 @@ def _rounds(session: Session, ex: _Export) -> Rows:
             "detections": r.detections, "interventions": r.interventions,
             "fallbacks": r.fallbacks, "score": r.score,
             "started_at": as_utc(r.started_at), "finished_at": as_utc(r.finished_at),
-            "duration_s": _seconds(r.started_at, r.finished_at),
+            "duration_s": seconds(r.started_at, r.finished_at),
         }
 
 
@@ -200,7 +194,7 @@ def _events(session: Session, ex: _Export) -> Rows:
 _BUILDERS: dict[str, Callable[[Session, _Export], Rows]] = {
     "participants": _participants, "rounds": _rounds, "steps": _steps,
     "questionnaire_items": _items, "questionnaire_scores": _scores, "rankings": _rankings,
-    "events": _events,
+    "events": _events, "pages": lambda session, ex: page_rows(session, ex.slug, ex.filters()),
 }
 
 

@@ -4,7 +4,8 @@ An instrument is a titled list of items. Item types:
 
 * ``likert``: ``points`` (2..11) and ``anchors``: one label per point, or exactly two end labels;
 * ``semantic_differential``: ``points`` between a ``left`` and a ``right`` label;
-* ``single_choice``: ``options``, each ``{value, label}``;
+* ``single_choice``: ``options``, each ``{value, label}``; in a comprehension check also
+  ``correct`` (the right value) and ``instructions`` (the section to show again);
 * ``number``: ``min``, ``max`` and ``integer``;
 * ``text``: ``max_length`` (default 2000).
 
@@ -21,7 +22,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Literal, Self
+from typing import Annotated, Any, Literal, Self, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
@@ -40,6 +41,10 @@ from backend.study.errors import AnswersInvalid, ConfigError
 Identifier = Annotated[str, Field(pattern=r"^[a-z0-9_]+$",
                                   description="lower-case letters, digits and '_'")]
 Label = Annotated[str, Field(min_length=1)]
+# the sections of the instructions page (frontend/templates/instructions.html: id="how-<name>")
+InstructionSection = Literal["goal", "cells", "ice", "controls", "sensor", "robot", "score",
+                             "next"]
+INSTRUCTION_SECTIONS: tuple[str, ...] = get_args(InstructionSection)
 
 
 class _Frozen(BaseModel):
@@ -87,6 +92,9 @@ class ChoiceOption(_Frozen):
 class SingleChoiceItem(_ItemBase):
     type: Literal["single_choice"]
     options: tuple[ChoiceOption, ...] = Field(min_length=2)
+    # a comprehension question's right option, and the instructions to show after a wrong one
+    correct: str | None = None
+    instructions: InstructionSection | None = None
 
     @model_validator(mode="after")
     def _values_unique(self) -> Self:
@@ -94,6 +102,9 @@ class SingleChoiceItem(_ItemBase):
                             f"value {value!r} is already used by options.{j}",
                             "give every option its own value")
                     for i, value, j in repeats(self.values)]
+        if self.correct is not None and self.correct not in self.values:
+            problems.append(Problem(("correct",), f"{self.correct!r} is not an option value",
+                                    f"use one of {', '.join(self.values)}"))
         if problems:
             raise rules_error(problems)
         return self

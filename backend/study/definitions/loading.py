@@ -6,7 +6,7 @@ validation context; the loaders always give them.
 
 from __future__ import annotations
 
-from collections.abc import Collection
+from collections.abc import Collection, Mapping
 from pathlib import Path
 
 from pydantic import ValidationError
@@ -46,11 +46,14 @@ def parse_study(text: str, source: str, *, maps: Collection[str] | None = None,
         raise_problems(source, [Problem((), "the file is empty",
                                         "write the study's fields (see study_config/demo.yaml)")])
     map_names = default_map_names() if maps is None else frozenset(maps)
-    instrument_ids = (frozenset(load_instruments(INSTRUMENTS_DIR)) if instruments is None
-                      else frozenset(instruments))
+    if instruments is None:
+        instruments = load_instruments(INSTRUMENTS_DIR)
+    # the instruments themselves, when given, for the checks that look inside them
+    definitions = dict(instruments) if isinstance(instruments, Mapping) else None
     try:
         return StudyConfig.model_validate(
-            doc.data, context={"maps": map_names, "instruments": instrument_ids})
+            doc.data, context={"maps": map_names, "instruments": frozenset(instruments),
+                               "instrument_definitions": definitions})
     except ValidationError as exc:
         raise_problems(source, validation_problems(exc, StudyConfig), doc.root)
 

@@ -34,7 +34,7 @@ StyleName = Literal["no_assist", "interrupt", "take_control", "interrupt_explain
 REDIRECT_PLACEHOLDERS = frozenset({"completion_code", "participant_code", "recruitment_id"})
 Platform = Literal["prolific", "sona", "link"]
 # the ways a participation ends, each with its own page, code and redirect (``outcomes:``)
-OUTCOMES = ("completed", "declined", "withdrew", "timed_out")
+OUTCOMES = ("completed", "declined", "withdrew", "timed_out", "screened_out", "failed_checks")
 
 Slug = Annotated[str, Field(pattern=r"^[a-z0-9_-]+$", max_length=64,
                             description="lower-case letters, digits, '-' and '_'")]
@@ -105,6 +105,10 @@ class OutcomesConfig(_Frozen):
     declined: OutcomeConfig = Field(default_factory=OutcomeConfig)
     withdrew: OutcomeConfig = Field(default_factory=OutcomeConfig)
     timed_out: OutcomeConfig = Field(default_factory=OutcomeConfig)
+    # turned away by the device check, or by attention checks set to screen out
+    screened_out: OutcomeConfig = Field(default_factory=OutcomeConfig)
+    # the comprehension check's tries used up, or too many attention checks failed
+    failed_checks: OutcomeConfig = Field(default_factory=OutcomeConfig)
 
 
 def _fill(template: str | None, code: str, participant_code: str,
@@ -187,6 +191,8 @@ class PlannerSettings(_Frozen):
 class ConditionConfig(_Frozen):
     id: ConditionId
     label: Name  # what participants see: a neutral name, not the manipulation
+    # the robot's colour on the board and beside questionnaires about it (#rrggbb)
+    colour: Annotated[str, Field(pattern=r"^#[0-9a-fA-F]{6}$")] | None = None
     policy: PolicyName
     style: StyleName | None = None
     planner: PlannerSettings | None = None

@@ -12,17 +12,27 @@ import hashlib
 import json
 import math
 import random
-from collections.abc import Collection, Iterator
+from collections.abc import Collection, Iterator, Mapping
 from typing import Self
 
 from pydantic import Field, ValidationInfo, model_validator
 
 from backend.domain.rules import RoundParams
+from backend.study.definitions.checks import (
+    AttentionChecksConfig,
+    ComprehensionConfig,
+    attention_problems,
+    attention_warnings,
+    comprehension_problems,
+)
 from backend.study.definitions.counterbalance import (
     MAX_FULL_PERMUTATION_CONDITIONS,
     CounterbalanceScheme,
 )
+from backend.study.definitions.device import DeviceConfig
 from backend.study.definitions.files import FieldPath, Problem, repeats, rules_error, suggest
+from backend.study.definitions.instruments import Instrument
+from backend.study.definitions.interludes import DebriefConfig, TransitionsConfig
 from backend.study.definitions.sections import (
     CapacityConfig,
     CompletionConfig,
@@ -65,12 +75,20 @@ class StudyConfig(_Frozen):
     practice: tuple[WarmupRound, ...] = ()
     questionnaires: QuestionnairesConfig = Field(default_factory=QuestionnairesConfig)
     capacity: CapacityConfig = Field(default_factory=CapacityConfig)
+    device: DeviceConfig = Field(default_factory=DeviceConfig)
+    comprehension: ComprehensionConfig | None = None
+    attention_checks: AttentionChecksConfig = Field(default_factory=AttentionChecksConfig)
+    transitions: TransitionsConfig = Field(default_factory=TransitionsConfig)
+    debrief: DebriefConfig | None = None
+    # true when participants are misled about anything (then a debriefing page is required)
+    deception: bool = Field(default=False, strict=True)
 
     @model_validator(mode="after")
     def _cross_field_rules(self, info: ValidationInfo) -> Self:
         context = info.context if isinstance(info.context, dict) else {}
         problems = study_problems(self, maps=context.get("maps"),
-                                  instruments=context.get("instruments"))
+                                  instruments=context.get("instruments"),
+                                  definitions=context.get("instrument_definitions"))
         if problems:
             raise rules_error(problems)
         return self
@@ -88,6 +106,8 @@ class StudyConfig(_Frozen):
     def instrument_ids(self) -> tuple[str, ...]:
         """Every instrument the study uses, pre-study first, each once."""
         both = (*self.questionnaires.pre_study, *self.questionnaires.post_round)
+        if self.comprehension is not None:
+            both = (*both, self.comprehension.instrument)
         return tuple(dict.fromkeys(both))
 
     @property
@@ -152,9 +172,50 @@ def map_order(config: StudyConfig, rng: random.Random) -> list[str]:
 
 # --- rules that span sections ------------------------------------------------------------
 def study_problems(study: StudyConfig, *, maps: Collection[str] | None,
-                   instruments: Collection[str] | None) -> list[Problem]:
+                   instruments: Collection[str] | None,
+                   definitions: Mapping[str, Instrument] | None = None) -> list[Problem]:
     return [*_condition_problems(study), *_pool_problems(study, maps),
-            *_warmup_problems(study, maps), *_questionnaire_problems(study, instruments)]
+            *_warmup_problems(study, maps), *_questionnaire_problems(study, instruments),
+            *_check_problems(study, instruments, definitions), *_debrief_problems(study)]
+
+
+def study_warnings(study: StudyConfig) -> list[str]:
+    """What ``validate-config`` and start-up point out without refusing the file."""
+    return attention_warnings(study.estimated_minutes, study.attention_checks)
+
+
+def _check_problems(study: StudyConfig, instruments: Collection[str] | None,
+                    definitions: Mapping[str, Instrument] | None) -> list[Problem]:
+    q = study.questionnaires
+    used = {name: (name in q.pre_study, name in q.post_round)
+            for name in (*q.pre_study, *q.post_round)}
+    problems = attention_problems(study.main_round_count, study.attention_checks, used,
+                                  definitions)
+    if study.comprehension is not None:
+        if definitions is not None:
+            problems += comprehension_problems(study.comprehension, definitions)
+        elif instruments is not None and study.comprehension.instrument not in instruments:
+            problems.append(Problem(("comprehension", "instrument"),
+                                    f"unknown instrument {study.comprehension.instrument!r}",
+                                    "add its file to instruments/"))
+    return problems
+
+
+def _debrief_problems(study: StudyConfig) -> list[Problem]:
+    if study.debrief is not None:
+        return []
+    adversarial = [c.id for c in (*study.conditions, *study.inline_conditions)
+                   if c.policy == "adv_bayes_pomcp"]
+    if adversarial:
+        return [Problem(("debrief",), f"the study includes an adversarial robot "
+                        f"({', '.join(adversarial)}) but no debriefing page",
+                        "add `debrief:` with a title and a text that tells participants the "
+                        "robot was built to mislead them")]
+    if study.deception:
+        return [Problem(("debrief",), "deception: true but no debriefing page",
+                        "add `debrief:` with a title and a text that explains what was "
+                        "withheld or simulated")]
+    return []
 
 
 def _condition_problems(study: StudyConfig) -> list[Problem]:

@@ -16,6 +16,7 @@ from backend.db import repo
 from backend.db.models import Participant
 from backend.study.definitions import StudyConfig
 from backend.study.definitions.counterbalance import condition_orders, order_for
+from backend.study.definitions.device import admit_device
 from backend.study.definitions.plan import build_plan
 from backend.study.definitions.study import map_order
 from backend.study.errors import InvalidRequest, StudyBusy, StudyClosed
@@ -36,17 +37,20 @@ class Entry:
 
 def enter(session: Session, ctx: StudyContext, params: Mapping[str, str], *,
           user_agent: str | None, is_bot: bool = False,
-          capacity: int | None = None) -> Entry:
+          capacity: int | None = None, device: Mapping[str, object] | None = None) -> Entry:
     """Create a participant in the least-filled counterbalance cell; returns it and its token.
     A recruitment id seen before (and repeats not allowed) gives that participation back.
     ``capacity`` (how many may play at once; None: no limit known) turns a newcomer beyond it
-    away for now, as the study's ``capacity.when_full`` says."""
+    away for now, as the study's ``capacity.when_full`` says. ``device`` (what the welcome
+    page measured; None: nothing) is checked against the study's ``device:`` policy before
+    anything is written, and stored with a new participant."""
     config = ctx.config
     # the experimenter's switches on the admin site win over the config file's open/pilot
     switches = admin_switches(session, config.slug, config_open=config.open,
                              config_pilot=config.pilot)
     if not switches.is_open:
         raise StudyClosed("this study is not accepting participants at the moment")
+    measured = admit_device(config.device, device)  # the one device check, nothing written
     recruitment = _recruitment(config, params)
     external = (recruitment.get(config.recruitment.participant_id_param)
                 if config.recruitment.participant_id_param else None)
@@ -73,8 +77,9 @@ def enter(session: Session, ctx: StudyContext, params: Mapping[str, str], *,
         public_id=public_id, token_hash=hash_token(token), code=_new_code(session),
         study_id=ctx.study_id, study_slug=config.slug, external_id=external,
         recruitment=recruitment, counterbalance_index=cell, condition_order=order,
-        map_order=maps, plan=build_plan(config, order, maps), page_index=0, status="started",
-        is_bot=is_bot, is_pilot=switches.is_pilot, user_agent=(user_agent or "")[:400] or None)
+        map_order=maps, plan=build_plan(config, order, maps, rng), page_index=0, status="started",
+        is_bot=is_bot, is_pilot=switches.is_pilot, user_agent=(user_agent or "")[:400] or None,
+        device=measured.model_dump() if measured is not None else None)
     session.add(participant)
     session.flush()
     return Entry(participant, token)

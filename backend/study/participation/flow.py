@@ -3,9 +3,10 @@
 Every action names the page it belongs to; an action for any other page is refused with a
 ``Conflict`` that carries the current page, so a stale tab or a bot can always find its way
 back. Status ladder: started -> consented -> playing -> post_study -> completed, or declined,
-withdrawn, or timed_out: a participant idle for longer than the study's
-``active_cutoff_minutes`` is marked timed out when the next participant arrives, which frees
-their counterbalance cell; their participation has ended (as on Prolific).
+withdrawn, screened_out / failed_checks (``checking.py``), or timed_out: a participant idle
+for longer than the study's ``active_cutoff_minutes`` is marked timed out when the next
+participant arrives, which frees their counterbalance cell; their participation has ended
+(as on Prolific). Each page's time is kept by ``visits.py``.
 """
 
 from __future__ import annotations
@@ -24,14 +25,15 @@ from backend.study.decisions.engine import DecisionResult
 from backend.study.definitions.instruments import validate_answers, validate_ranking
 from backend.study.definitions.plan import Page, progress
 from backend.study.errors import Conflict, InvalidRequest, NotFound
-from backend.study.participation import game
+from backend.study.participation import checking, game, visits
 from backend.study.participation.common import ENDED, StudyContext, hash_token, touch
 from backend.study.participation.common import now as _now
 from backend.study.participation.entry import Entry, enter, resume_session
 
 __all__ = ["ENDED", "Entry", "StudyContext", "enter", "hash_token", "resume_session", "touch"]
 
-EVENT_KINDS = ("page_shown", "reload", "focus_lost", "focus_gained", "resumed", "visibility")
+EVENT_KINDS = ("page_shown", "reload", "focus_lost", "focus_gained", "resumed", "visibility",
+               "page_time")
 
 
 # --- where the participant is ----------------------------------------------------------------
@@ -64,24 +66,51 @@ def page_payload(session: Session, ctx: StudyContext,
     body: dict[str, Any] = {"kind": kind, "status": participant.status,
                             "progress": progress(participant.plan, participant.page_index),
                             "participant_code": participant.code}
+    if participant.status not in ENDED:
+        visits.shown(session, participant)
     config = ctx.config
     if kind == "consent":
         body["consent_text"] = config.consent.text
         body["title"] = config.title
     elif kind == "questionnaire":
-        body["instrument"] = ctx.instruments[page["instrument"]].model_dump(mode="json")
+        body["instrument"] = checking.public_instrument(checking.shown_instrument(ctx, page))
         body["context"] = page["context"]
+        body["robot"] = _robot_of_round(ctx, participant, page.get("round_index"))
+    elif kind == "comprehension":
+        body.update(checking.comprehension_page(ctx, participant, page))
     elif kind == "round":
         round_ = start_round(session, ctx, participant, page)
         body["round_kind"] = page["round_kind"]
         body["condition_label"] = config.condition(page["condition"]).label
+        body["robot"] = _robot(ctx, page["condition"])
         body["board"] = game.board(round_)
+    elif kind == "transition":
+        body.update(title=page["title"], paragraphs=page["paragraphs"],
+                    robot=_robot(ctx, page["robot"]) if page.get("robot") else None)
+    elif kind == "debrief" and config.debrief is not None:
+        body.update(title=config.debrief.title, text=config.debrief.text)
     elif kind == "ranking":
-        body["conditions"] = [{"id": c, "label": config.condition(c).label}
-                              for c in page["conditions"]]
+        body["conditions"] = [{"id": c, **_robot(ctx, c)} for c in page["conditions"]]
     elif kind == "complete":
         body.update(completion(ctx, participant))
     return body
+
+
+def _robot(ctx: StudyContext, condition_id: str) -> dict[str, Any]:
+    """How a participant knows a robot: its label and colour (never its policy)."""
+    condition = ctx.config.condition(condition_id)
+    return {"label": condition.label, "colour": condition.colour}
+
+
+def _robot_of_round(ctx: StudyContext, participant: Participant,
+                    round_index: int | None) -> dict[str, Any] | None:
+    """The robot a post-round questionnaire asks about: the one of the round just played."""
+    if round_index is None:
+        return None
+    for page in participant.plan:
+        if page["kind"] == "round" and page["round_index"] == round_index:
+            return _robot(ctx, page["condition"])
+    return None
 
 
 def completion(ctx: StudyContext, participant: Participant) -> dict[str, Any]:
@@ -154,6 +183,7 @@ def _advance(session: Session, participant: Participant) -> None:
     if not repo.claim_page(session, participant.id, expected=participant.page_index, new=new):
         raise Conflict("this step was already submitted", code="wrong_page",
                        detail={"current": "changed"})
+    visits.left(session, participant, participant.page_index)
     participant.page_index = new
     kind = current_page(participant)["kind"]
     if kind == "ranking":
@@ -169,8 +199,9 @@ def consent(session: Session, participant: Participant, agree: bool) -> None:
     if not agree:  # nothing else is kept: the external id stays only to refuse a second entry
         participant.status = "declined"
         participant.recruitment = {}
-        participant.user_agent = None
+        participant.user_agent = participant.device = None
         participant.ended_at = _now()
+        repo.delete_participant_data(session, participant.id)  # its time on the consent page
         return
     _advance(session, participant)
     participant.status = "consented"
@@ -183,7 +214,7 @@ def submit_questionnaire(session: Session, ctx: StudyContext, participant: Parti
     if page["instrument"] != instrument_id:
         raise Conflict(f"the current questionnaire is {page['instrument']}", code="wrong_page",
                        detail={"current": "questionnaire", "instrument": page["instrument"]})
-    valid = validate_answers(ctx.instruments[instrument_id], answers)
+    valid = validate_answers(checking.shown_instrument(ctx, page), answers)
     touch(participant)
     _advance(session, participant)
     repo.add_answers(session, (
@@ -192,14 +223,53 @@ def submit_questionnaire(session: Session, ctx: StudyContext, participant: Parti
                               item_id=item, value=answer.raw, numeric=answer.numeric,
                               scored=answer.scored)
         for item, answer in valid.items()))
+    ending = checking.attention_outcome(ctx, participant, page, valid)
+    if ending is not None:
+        _end(session, participant, ending)
+
+
+def submit_comprehension(session: Session, ctx: StudyContext, participant: Participant,
+                         answers: Mapping[str, Any]) -> dict[str, Any]:
+    """Grade one try of the comprehension check: go on when every answer is right, else
+    show the questions again (with the instructions they are about) until the tries are used
+    up, then the study's ``comprehension.on_fail``. Returns the try's result."""
+    page = expect(participant, "comprehension")
+    instrument = ctx.instruments[page["instrument"]]
+    valid = validate_answers(instrument, answers)
+    attempt, wrong, then = checking.grade_comprehension(ctx, participant, instrument, valid)
+    touch(participant)
+    # a try's answers are unique (participant, instrument, attempt_<n>, item): a duplicated
+    # submission of the same try fails here, before anything else is written
+    if not repo.add_answers_once(session, (
+            QuestionnaireResponse(participant_id=participant.id, instrument=instrument.id,
+                                  context=f"attempt_{attempt}", round_index=None,
+                                  item_id=item, value=answer.raw, numeric=None,
+                                  scored=0.0 if item in wrong else 1.0)
+            for item, answer in valid.items())):
+        raise Conflict("this try was already submitted", code="wrong_page",
+                       detail={"current": "changed"})
+    if then == "advance":
+        _advance(session, participant)
+    elif then != "retry":
+        _end(session, participant, then)
+    return {"attempt": attempt, "passed": not wrong, "wrong": wrong, "next": then}
+
+
+def _end(session: Session, participant: Participant, status: str) -> None:
+    """End the participation early with ``status`` (an ``ENDED`` status: screened out,
+    failed the checks)."""
+    participant.status = status
+    participant.ended_at = _now()
+    visits.left(session, participant, participant.page_index)
 
 
 def continue_(session: Session, participant: Participant) -> None:
-    """Leave the instructions, or a round whose summary the participant has seen."""
+    """Leave the instructions, a transition or debriefing page, or a round whose summary the
+    participant has seen."""
     _check_active(participant)
     page = current_page(participant)
-    if page["kind"] == "instructions":
-        expect(participant, "instructions")
+    if page["kind"] in ("instructions", "transition", "debrief"):
+        expect(participant, page["kind"])
     elif page["kind"] == "round":
         expect(participant, "round")
         round_ = repo.round_at(session, participant.id, page["round_index"])
@@ -212,9 +282,16 @@ def continue_(session: Session, participant: Participant) -> None:
     _advance(session, participant)
 
 
-def submit_ranking(session: Session, participant: Participant, ranking: list[str]) -> None:
+def submit_ranking(session: Session, participant: Participant, ranking: list[str], *,
+                   confirm_unchanged: bool = False) -> None:
+    """Store a ranking. The order the page started in (the participant's own random order)
+    is accepted only with ``confirm_unchanged``: the page asks first, so that an untouched
+    list is a choice and not the order it happened to start in."""
     page = expect(participant, "ranking")
     ordered = validate_ranking(ranking, page["conditions"])
+    if ordered == list(page["conditions"]) and not confirm_unchanged:
+        raise Conflict("the ranking is in the order it started in; confirm that this is your "
+                       "ranking", code="ranking_unchanged")
     touch(participant)
     _advance(session, participant)
     repo.add_answers(session, (
@@ -234,12 +311,15 @@ def withdraw(participant: Participant, session: Session | None = None, *,
         raise Conflict("this participation has already ended", code="participation_ended")
     participant.status = "withdrawn"
     participant.ended_at = _now()
+    if session is not None:
+        visits.left(session, participant, participant.page_index)
     if not delete_data:
         return {}
     if session is None:
         raise ValueError("deleting a participant's data needs the session")
     deleted = repo.delete_participant_data(session, participant.id)
-    participant.recruitment, participant.user_agent = {}, None
+    participant.recruitment, participant.user_agent, participant.device = {}, None, None
+    participant.checks = {}
     return deleted
 
 
@@ -248,5 +328,8 @@ def log_event(session: Session, participant: Participant, kind: str, page: str |
     if kind not in EVENT_KINDS:
         raise InvalidRequest(f"event kind must be one of {', '.join(EVENT_KINDS)}")
     touch(participant)
+    if kind == "page_time":  # a page's time goes to its visit, not to the event log
+        visits.report(session, participant, detail)
+        return
     repo.add_event(session, Event(participant_id=participant.id, kind=kind, page=page,
                                   detail=dict(detail), client_time=client_time))

@@ -1,7 +1,9 @@
 """The end pages: how each way of ending a participation is shown, with its code and redirect.
 
 A participation ends as one of ``OUTCOMES``: completed (the completion page, from the
-``completion`` block), declined consent, withdrew, or timed out (from ``outcomes:``). Each end
+``completion`` block), declined consent, withdrew, timed out, screened out (the device check,
+or attention checks set to screen out) or failed the checks (comprehension or attention), each
+from ``outcomes:``. Each end
 page says what happened and what to do next on the study's recruitment platform (Prolific's
 convention: a participant who does not finish returns the submission, unless the study gives
 a code for that case to paste; SONA grants credit from its own side; a plain link has nothing
@@ -16,15 +18,21 @@ from backend.db.models import Participant
 from backend.study.definitions import StudyConfig
 
 STATUS_OUTCOME = {"completed": "completed", "declined": "declined", "withdrawn": "withdrew",
-                  "timed_out": "timed_out"}
+                  "timed_out": "timed_out", "screened_out": "screened_out",
+                  "failed_checks": "failed_checks"}
 
 WHAT_HAPPENED = {
     "declined": "You chose not to take part. Nothing else about you has been stored.",
     "withdrew": "You have withdrawn from the study.",
     "timed_out": "This session was inactive for too long and has ended.",
+    "screened_out": "Thank you for your interest. This study cannot take part from this "
+                    "device or does not fit your answers, so it ends here.",
+    "failed_checks": "Thank you for your time. The study ends here because some of the "
+                     "check questions were not answered as required.",
 }
 TITLES = {"declined": "You chose not to take part", "withdrew": "You have withdrawn",
-          "timed_out": "This session has ended"}
+          "timed_out": "This session has ended", "screened_out": "This study is not "
+          "available to you", "failed_checks": "The study ends here"}
 NEXT_STEP = {
     ("prolific", False): "Please return your submission on Prolific (\"Stop without "
                          "completing\"), so that your place goes to someone else.",
@@ -49,11 +57,19 @@ class EndPage:
 
 
 def end_page(config: StudyConfig, participant: Participant) -> EndPage:
-    """The end page of an ended participation (declined, withdrawn or timed out)."""
+    """The end page of an ended participation (any status of ``common.ENDED``)."""
     outcome = STATUS_OUTCOME.get(participant.status, "withdrew")
+    return outcome_page(config, outcome, participant_code=participant.code,
+                        recruitment_id=participant.external_id)
+
+
+def outcome_page(config: StudyConfig, outcome: str, *, participant_code: str = "",
+                 recruitment_id: str | None = None) -> EndPage:
+    """An outcome's end page; also for a visitor turned away before they had a participation
+    (the device check: no participant code then)."""
     shown = config.outcome(outcome)
     code = shown.code or None
     message = getattr(shown, "message", None) or " ".join(
         (WHAT_HAPPENED[outcome], NEXT_STEP[(config.recruitment.platform, code is not None)]))
     return EndPage(outcome, TITLES[outcome], message, code,
-                   shown.redirect_for(participant.code, participant.external_id))
+                   shown.redirect_for(participant_code, recruitment_id))

@@ -2,14 +2,17 @@
 // browser's back/forward cache), and the participant left the page or came back (another tab
 // or window, a minimised browser). Only participant pages (those with #page-data) log.
 // Leaving the page by navigating (the next step, a reload) is not "focus lost": the browser
-// hides a page it unloads, so everything after `pagehide` is ignored.
+// hides a page it unloads, so everything after `pagehide` is ignored. The time spent on each
+// page is measured and reported by page-time.js.
 
 import { logEvent, pageData } from "/static/js/net.js";
+import { startPageTime } from "/static/js/page-time.js";
 
 const data = pageData();
 
 if (data && !window.__studyEventsInstalled) {
   window.__studyEventsInstalled = true;
+  startPageTime(data); // the page's active and hidden time (page-time.js)
   const step = data.progress ? data.progress.page : null;
   const base = () => ({ step, visibility: document.visibilityState });
   let leaving = false;

@@ -6,12 +6,16 @@
 import { state, playing, sensorUnavailableReason } from "/static/js/game-state.js";
 import { draw, renderControls, setHint, pausedFeedback } from "/static/js/game-view.js";
 import { propose } from "/static/js/turn-protocol.js";
+import { touchOnly } from "/static/js/device.js";
 
 const KEY_DIRECTIONS = {
   ArrowUp: "up", ArrowRight: "right", ArrowDown: "down", ArrowLeft: "left",
   KeyW: "up", KeyD: "right", KeyS: "down", KeyA: "left",
 };
 const LETTER_DIRECTIONS = { w: "up", d: "right", s: "down", a: "left" };
+const SENSOR_ON = touchOnly()
+  ? "Sensor on: tap an arrow to check that cell (tap Sensor again to cancel)."
+  : "Sensor on: choose a direction to check (Esc cancels).";
 
 export function toggleDetect(on) {
   if (!playing()) return;
@@ -26,7 +30,7 @@ export function toggleDetect(on) {
     return;
   }
   state.detect = wanted;
-  setHint(wanted ? "Sensor on: choose a direction to check (Esc cancels)." : "");
+  setHint(wanted ? SENSOR_ON : "");
   renderControls();
   draw();
 }

@@ -4,6 +4,7 @@
 
 import { pageData } from "/static/js/net.js";
 import { DIRECTIONS, neighbour } from "/static/js/board.js";
+import { applyTouchWording } from "/static/js/device.js";
 
 export const $ = (id) => document.getElementById(id);
 export const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
@@ -52,6 +53,7 @@ export const ui = {
   assertiveRegion: $("announce-assertive"),
 };
 
+applyTouchWording(); // a touch-only device: "tap an arrow", not "arrow keys"
 export const DEFAULT_HINT = ui.hint.textContent;
 
 // --- questions about the board ------------------------------------------------------------

@@ -2,10 +2,11 @@
 // pen or touch on the handle), with each row's "Move up"/"Move down" buttons, or with the arrow
 // keys on a focused row. Every change is announced to screen readers. The dragged or focused
 // row itself never leaves the DOM (its neighbours move around it), so focus and the pointer
-// stay where they are.
+// stay where they are. Continue with the list as it started asks first (a dialog).
 
 import { api, goToCurrentStep } from "/static/js/net.js";
 import { focusInto, refusal, setBusy, showMessage } from "/static/js/forms.js";
+import { reportPageTime } from "/static/js/page-time.js";
 
 const list = document.getElementById("ranking");
 const status = document.getElementById("ranking-status");
@@ -199,38 +200,101 @@ function showErrors(detail) {
   focusInto(first || summary, first || summary);
 }
 
+// --- the untouched list: ask first ---------------------------------------------------------
+// The list starts in the participant's own random order; sent unchanged it would be a ranking
+// only by accident, so the page asks (and the server refuses it unconfirmed: 409
+// ranking_unchanged). The question is an in-page modal dialog: focus stays in it, Escape or
+// "Let me change it" goes back to the list.
+const startOrder = rows().map((r) => r.dataset.condition);
+const dialog = document.getElementById("unchanged-dialog");
+const dialogYes = document.getElementById("unchanged-yes");
+const dialogNo = document.getElementById("unchanged-no");
+const dialogError = document.getElementById("unchanged-error");
+const dialogOrder = document.getElementById("unchanged-order");
+
 let sending = false;
-submit.addEventListener("click", async () => {
+const order = () => rows().map((r) => r.dataset.condition);
+const unchanged = () => order().every((id, index) => id === startOrder[index]);
+
+function openDialog() {
+  dialogOrder.replaceChildren(...rows().map((row) => {
+    const li = document.createElement("li");
+    li.textContent = nameOf(row);
+    return li;
+  }));
+  showMessage(dialogError, "");
+  if (!dialog.open) dialog.showModal();
+  dialogNo.focus();
+}
+
+function closeDialog() {
+  if (dialog.open) dialog.close();
+  const first = rows()[0];
+  if (first) first.focus(); // back to the list, ready to be reordered
+}
+
+dialogNo.addEventListener("click", () => { if (!sending) closeDialog(); });
+dialogYes.addEventListener("click", () => send(true));
+dialog.addEventListener("cancel", (event) => { // Escape
+  event.preventDefault();
+  if (!sending) closeDialog();
+});
+
+/** Stop showing the request as in progress; the error goes where the participant is. */
+function idle(confirmed, message) {
+  setBusy(confirmed ? dialogYes : submit, false);
+  dialogNo.disabled = false;
+  sending = false;
+  if (!message) return;
+  if (confirmed && dialog.open) {
+    showMessage(dialogError, message);
+    dialogYes.focus();
+  } else {
+    showMessage(formError, message);
+    submit.focus();
+  }
+}
+
+async function send(confirmed) {
   if (sending) return;
   sending = true;
   showMessage(formError, "");
-  setBusy(submit, true);
+  showMessage(dialogError, "");
+  setBusy(confirmed ? dialogYes : submit, true);
+  dialogNo.disabled = confirmed;
   let reply;
   try {
-    reply = await api("POST", "/api/v1/me/ranking", { ranking: rows().map((r) => r.dataset.condition) });
+    reply = await api("POST", "/api/v1/me/ranking", { ranking: order(), confirm_unchanged: confirmed });
   } catch {
-    setBusy(submit, false);
-    sending = false;
+    idle(confirmed, ""); // net.js is already saying that the server cannot be reached
     return;
   }
   if (reply.ok) {
+    reportPageTime();
     goToCurrentStep();
     return;
   }
-  setBusy(submit, false);
-  sending = false;
   const body = reply.data || {};
+  if (reply.status === 409 && body.error === "ranking_unchanged") {
+    idle(confirmed, "");
+    openDialog();
+    return;
+  }
   if (reply.status === 422 && body.detail && typeof body.detail === "object" && !Array.isArray(body.detail)) {
+    idle(confirmed, "");
+    if (dialog.open) dialog.close();
     showErrors(body.detail);
     return;
   }
   const message = refusal(reply);
-  if (message === null) {
-    setBusy(submit, true);
-    return;
-  }
-  showMessage(formError, message);
-  submit.focus();
+  if (message === null) return; // on the way to /play (another tab moved on)
+  idle(confirmed, message);
+}
+
+submit.addEventListener("click", () => {
+  if (sending) return;
+  if (unchanged()) openDialog();
+  else send(false);
 });
 
 refresh();

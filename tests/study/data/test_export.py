@@ -34,7 +34,7 @@ from backend.study.data.export import (
     write_directory,
 )
 from backend.study.errors import Conflict, InvalidRequest, NotFound
-from tests.api.walker import play_round, valid_answers, walk
+from tests.api.walker import answer_page, play_round, valid_answers, walk
 from tests.dbs import BACKENDS, database_url
 
 HYPERLINK = '=HYPERLINK("x")'
@@ -80,17 +80,20 @@ def drive(client: TestClient, slug: str, pid: str, *, bot: bool = False,
             given = {**valid_answers(instrument), **(answers or {}).get(instrument["id"], {})}
             reply = client.post(f"/api/v1/me/questionnaires/{instrument['id']}",
                                 json={"answers": given}, headers=headers)
-        elif kind == "instructions":
-            reply = client.post("/api/v1/me/continue", headers=headers)
         elif kind == "round":
             if played == rounds:
                 return headers
             play_round(client, page, headers)
             played += 1
             reply = client.post("/api/v1/me/continue", headers=headers)
-        else:
+        elif kind == "ranking":
             ids = [c["id"] for c in page["conditions"]]
-            reply = client.post("/api/v1/me/ranking", json={"ranking": ids}, headers=headers)
+            reply = client.post("/api/v1/me/ranking", json={"ranking": ids,
+                                                            "confirm_unchanged": True},
+                                headers=headers)
+        else:
+            page = answer_page(client, page, headers)
+            continue
         assert reply.status_code == 200, reply.text
         page = reply.json()
     return headers

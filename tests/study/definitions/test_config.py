@@ -292,7 +292,9 @@ def test_every_problem_is_listed_with_its_line() -> None:
     text = DEMO_TEXT.replace("pool: [SMALL3, SMALL4]", "pool: [SMALL3, SMAL4]").replace(
         "post_round: [trust]", "post_round: [trsut]")
     lines = problems_of(text)
-    assert len(lines) == 2
+    # the map, the instrument, and the attention check placed in the trust questionnaire
+    assert len(lines) == 3
+    assert sum("attention_checks.items.1.round" in line for line in lines) == 1
     pool_line = DEMO_TEXT.splitlines().index("  pool: [SMALL3, SMALL4]") + 1
     assert f"(line {pool_line}). Fix:" in the_problem(text, "maps.pool.1")
 
@@ -329,7 +331,7 @@ def test_helpers() -> None:
     assert config.practice[0].condition_id == "practice_robot"
     assert isinstance(config.resolve_condition(config.demo.condition), ConditionConfig)
     assert config.resolve_condition("bayes_pomcp").policy == "bayes_pomcp"
-    assert config.instrument_ids == ("demographics", "trust")
+    assert config.instrument_ids == ("demographics", "trust", "frozen_lake_comprehension")
     assert config.condition("interrupt_explain").robot_action is not None
     assert config.condition("bayes_pomcp").robot_action is None
 

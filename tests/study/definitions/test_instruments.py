@@ -32,7 +32,8 @@ def test_shipped_instruments_have_the_papers_item_counts(shipped: dict[str, Inst
     counts = {name: len(instrument.items) for name, instrument in shipped.items()}
     assert {k: counts[k] for k in ("trust", "likeability", "willingness", "nars")} == {
         "trust": 4, "likeability": 5, "willingness": 4, "nars": 14}
-    assert set(shipped) == {"trust", "likeability", "willingness", "nars", "demographics"}
+    assert set(shipped) == {"trust", "likeability", "willingness", "nars", "demographics",
+                            "frozen_lake_comprehension"}
 
 
 def test_post_round_scales_are_five_point(shipped: dict[str, Instrument]) -> None:
