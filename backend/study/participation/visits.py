@@ -33,7 +33,11 @@ def page_name(page: Mapping[str, Any]) -> str | None:
 
 def shown(session: Session, participant: Participant) -> None:
     """The current page is being shown: note when it was first (nothing if already noted)."""
-    index = min(participant.page_index, len(participant.plan) - 1)
+    _note(session, participant, min(participant.page_index, len(participant.plan) - 1))
+
+
+def _note(session: Session, participant: Participant, index: int) -> None:
+    """The visit row of page ``index``, entered now, unless there is one."""
     if repo.page_visit(session, participant.id, index) is not None:
         return
     page = participant.plan[index]
@@ -62,12 +66,7 @@ def report(session: Session, participant: Participant, detail: Mapping[str, Any]
     if first not in (0, 1) or isinstance(first, bool):
         raise InvalidRequest("shown must be 0 or 1", detail={"shown": first})
     index = step - 1
-    if repo.page_visit(session, participant.id, index) is None:
-        page = participant.plan[index]
-        session.add(PageVisit(participant_id=participant.id, page_index=index,
-                              kind=page["kind"], name=page_name(page), entered_at=now(),
-                              shown_count=0))
-        session.flush()
+    _note(session, participant, index)
     repo.add_visit_time(session, participant.id, index, active_ms=times[0],
                         hidden_ms=times[1], shown=first)
 
