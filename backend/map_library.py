@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import os
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 from backend.domain.errors import MapError
@@ -73,6 +74,43 @@ def map_by_name(name: str, directory: PathArg = MAPS_DIR) -> GridMap:
         available = ", ".join(maps) or "none"
         raise MapError(f"no map named {name!r}; available: {available}",
                        source=str(directory)) from None
+
+
+PRIVATE_MAPS_ENV = "STUDY_MAPS_DIR"
+"""The environment variable naming a folder of unpublished study maps, kept outside the
+repository (docs/study-server.md, "Keeping maps secret")."""
+
+
+def private_maps_dir() -> Path | None:
+    value = os.environ.get(PRIVATE_MAPS_ENV, "").strip()
+    return Path(value).expanduser() if value else None
+
+
+@dataclass(frozen=True)
+class StudyMaps:
+    """The maps studies may name: the shipped ones (published with the code) and those of the
+    private folder, with where each came from."""
+
+    maps: dict[str, GridMap]
+    private: frozenset[str]
+
+    def source(self, name: str) -> str:
+        return "private" if name in self.private else "shipped"
+
+
+def study_maps(private: PathArg | None = None) -> StudyMaps:
+    """The shipped maps plus the private folder's (``private``, by default ``STUDY_MAPS_DIR``).
+    A private map may not reuse a shipped map's name: a name must pick one map."""
+    shipped = load_maps(MAPS_DIR)
+    folder = Path(private) if private is not None else private_maps_dir()
+    if folder is None:
+        return StudyMaps(shipped, frozenset())
+    own = load_maps(folder)
+    for name in own:
+        if name in shipped:
+            raise MapError(f"map name {name!r} is also a shipped map's; rename the private "
+                           "map (names pick one map)", source=str(folder))
+    return StudyMaps({**shipped, **own}, frozenset(own))
 
 
 def save_map(grid: GridMap, path: PathArg) -> None:

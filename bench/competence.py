@@ -1,10 +1,18 @@
 """Competence benchmark: does each robot get the team to the goal, and how does it behave?
 
 Usage: python bench/competence.py [--quick] [--episodes N] [--sims N] [--jobs N]
+                                  [--map-set paper|generated|study] [--map-seed S]
+                                  [--min-true-path L]
 
 Every policy plays the same seeded static users (expertise psi 0.7, compliance Beta(75, 25))
-on each of the paper's five simulation maps, at 100 simulations per decision for the planners,
-under the paper's intervention rules. One line per policy and map:
+on each of the paper's five simulation maps (``--map-set paper``, the default) or on five maps
+from ``generate_map_set(5, seed=S)`` with the generator's defaults (``--map-set generated``,
+named GEN0..GEN4, S from ``--map-seed``, default 2027), or on five maps as a study's
+``maps.generate`` draws them by default (``--map-set study``: the winding-route generator with
+the paper's counts), at 100 simulations per decision for the
+planners, under the paper's intervention rules. With ``--min-true-path L`` the generated set
+keeps only draws whose true shortest path has at least L moves (``map_difficulty.py``'s
+emulation of a generator option that does not exist yet). One line per policy and map:
 
   planner=<name> map=<MAP> episodes=<n> goal_rate=<float> interventions_per_turn=<float>
   max_repeat_interventions=<int> mean_team_reward=<float>            (all on one line)
@@ -25,8 +33,11 @@ import statistics
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from functools import cache
 
-from backend.domain import RobotAction, RoundParams
+from map_difficulty import long_path_maps  # bench/ is on sys.path when run as a script
+
+from backend.domain import RobotAction, RoundParams, generate_map_set
 from backend.domain.grid import GridMap
 from backend.episodes import RoundResult, play_round
 from backend.humans import BetaSpec, StaticHuman
@@ -41,11 +52,32 @@ from backend.policies.planner import (
     oracle,
     pomcp,
 )
+from backend.study.definitions.sections import GeneratedMapsConfig
 
 SIM_MAPS = ("MAP4", "MAP5", "MAP7", "MAP10", "MAP12")
 POLICIES = ("bayes_pomcp", "adv_bayes_pomcp", "pomcp", "heuristic_interrupt",
             "heuristic_take_control", "oracle")
 COMPLIANCE = (75, 25)
+MAP_SETS = ("paper", "generated", "study")
+GENERATED_MAPS = 5
+DEFAULT_MAP_SEED = 2027
+
+
+@cache
+def map_set(kind: str, seed: int, min_true_path: int = 0) -> dict[str, GridMap]:
+    """The maps of one set by name, in play order. Rebuilt (once per process) from the set's
+    name, seed and path bound alone, so worker processes see the same maps as the parent."""
+    if kind == "paper":
+        library = load_maps()
+        return {name: library[name] for name in SIM_MAPS}
+    if kind == "study":  # what a study's maps.generate plays, by default
+        options = GeneratedMapsConfig().generator_options()
+        grids = generate_map_set(GENERATED_MAPS, seed=seed, **options)
+    elif min_true_path:
+        grids, _ = long_path_maps(GENERATED_MAPS, seed, min_true_path, {})
+    else:
+        grids = generate_map_set(GENERATED_MAPS, seed=seed)
+    return {grid.name: grid for grid in grids}
 
 
 def build(name: str, grid: GridMap, sims: int) -> RobotPolicy:
@@ -95,14 +127,30 @@ class Line:
                 f"mean_team_reward={self.reward:.2f}")
 
 
-def measure(job: tuple[str, str, int, int]) -> Line:
-    name, map_name, episodes, sims = job
-    grid = load_maps()[map_name]
+@dataclass(frozen=True)
+class Job:
+    """One policy on one map; names only, since it travels to another process."""
+
+    planner: str
+    map_set: str
+    map_seed: int
+    map_name: str
+    episodes: int
+    sims: int
+    min_true_path: int = 0
+
+
+def measure(job: Job) -> Line:
+    name, map_name, episodes, sims = job.planner, job.map_name, job.episodes, job.sims
+    maps = map_set(job.map_set, job.map_seed, job.min_true_path)
+    grid = maps[map_name]
+    map_index = list(maps).index(map_name)
     results = []
     for seed in range(episodes):
         user = StaticHuman(0.7, BetaSpec(*COMPLIANCE))
-        # the episode seed depends only on map and seed: every policy meets the same users
-        rng = random.Random(seed * 1009 + SIM_MAPS.index(map_name))
+        # the episode seed depends only on the map's place in its set and the seed: every
+        # policy meets the same users (on the paper set, the seeds used before map sets)
+        rng = random.Random(seed * 1009 + map_index)
         results.append(play_round(grid, user, build(name, grid, sims), RoundParams(), rng))
     turns = sum(len(r.steps) for r in results)
     return Line(name, map_name, episodes,
@@ -116,7 +164,7 @@ def targets(lines: Sequence[Line]) -> list[str]:
     """Issue 14's targets, each judged on the figures just printed."""
     by = {(line.planner, line.map_name): line for line in lines}
     out = []
-    for map_name in SIM_MAPS:
+    for map_name in dict.fromkeys(line.map_name for line in lines):
         bayes, ora = by[("bayes_pomcp", map_name)], by[("oracle", map_name)]
         need = 0.9 if ora.goal_rate >= 0.9 else 0.95 * ora.goal_rate
         out.append(f"target=bayes_goal_rate map={map_name} value={bayes.goal_rate:.3f} "
@@ -143,15 +191,25 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=None, help="episodes per policy and map")
     parser.add_argument("--sims", type=int, default=100, help="simulations per decision")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes")
+    parser.add_argument("--map-set", choices=MAP_SETS, default="paper",
+                        help="the paper's simulation maps or 5 generated maps")
+    parser.add_argument("--map-seed", type=int, default=DEFAULT_MAP_SEED,
+                        help="generate_map_set seed for --map-set generated")
+    parser.add_argument("--min-true-path", type=int, default=0, metavar="L",
+                        help="--map-set generated: only maps whose true shortest path is >= L")
     args = parser.parse_args()
+    if args.min_true_path and args.map_set != "generated":
+        parser.error("--min-true-path needs --map-set generated")
     episodes = args.episodes or (20 if args.quick else 40)
-    jobs = [(name, m, episodes, args.sims) for name in POLICIES for m in SIM_MAPS]
+    names = list(map_set(args.map_set, args.map_seed, args.min_true_path))
+    jobs = [Job(name, args.map_set, args.map_seed, m, episodes, args.sims, args.min_true_path)
+            for name in POLICIES for m in names]
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         lines = list(pool.map(measure, jobs))
     for line in lines:
         print(line, flush=True)
-    for line in targets(lines):
-        print(line)
+    for target in targets(lines):
+        print(target)
 
 
 if __name__ == "__main__":

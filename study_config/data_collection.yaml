@@ -86,10 +86,12 @@ rounds_per_condition: 2
 counterbalance: latin_square   # Williams design: 5 conditions give 10 balanced orders
 
 maps:
-  # MAP0 is the demo map and MAP1..MAP3 the practice maps; the other ten are the main rounds.
-  pool: [MAP4, MAP5, MAP6, MAP7, MAP8, MAP9, MAP10, MAP11, MAP12, MAP13]
-  assignment: random   # the paper randomised map assignment to avoid map-related bias
-  allow_reuse: false
+  # Every participant plays ten main-round maps of their own, drawn by the map generator with
+  # the paper's 8x8 statistics from seeds only the database knows. The paper played its ten
+  # published maps MAP4..MAP13, which anyone can look up (docs/study-server.md, "Keeping maps
+  # secret"). MAP0 is the demo map and MAP1..MAP3 the practice maps.
+  generate:
+    per: participant
 
 demo:
   map: MAP0

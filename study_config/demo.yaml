@@ -68,6 +68,9 @@ maps:
   pool: [SMALL3, SMALL4]
   assignment: random
   allow_reuse: false
+  # these 4x4 maps are published with the code, so anyone can look them up; fine for a demo,
+  # never for a real study (docs/study-server.md, "Keeping maps secret")
+  allow_public_maps: true
 
 demo:
   map: SMALL1

@@ -9,11 +9,11 @@
 # against that instead.)
 #
 # Equal decision time: the paper made the run time of all policies identical. Every robot
-# answers exactly min_decision_time_s after the move arrives: the answer is held (a timer,
-# no CPU) until then, whatever the policy. The planners search for n_sims simulations, the
-# budget at which the competence benchmark's quality peaks (docs/simulation-results.md,
-# "More search is not better with this model": 100 simulations beat 300 and 1000 on goal
-# rate and team reward), about 10 ms a decision; max_time_s only guards a slow machine.
+# answers exactly min_decision_time_s after the move arrives (one value for all conditions):
+# the answer is held (a timer, no CPU) until then, whatever the policy. The planners search
+# n_sims simulations, where the competence benchmark's quality peaks (docs/simulation-results.md,
+# "More search is not better with this model": 100 beat 300 and 1000 on goal rate and team
+# reward), about 10 ms a decision; max_time_s guards a slow machine, ending 0.2 s before the 1 s.
 # A search that burned the whole second would serve one participant's move per core per
 # second and make everyone queue (issue 15); this one leaves the workers idle most of the
 # time, so `python -m backend capacity --study evaluation` states how many can play at once.
@@ -123,11 +123,14 @@ rounds_per_condition: 2
 counterbalance: latin_square   # for 3 conditions the Williams design is all 6 orders
 
 maps:
-  # Six of Study 1's ten main maps (the paper used "a subset"): the five maps of the
-  # simulation experiments plus MAP8. MAP0 stays the demo map and MAP1..MAP3 the practice maps.
-  pool: [MAP4, MAP5, MAP7, MAP8, MAP10, MAP12]
-  assignment: random
-  allow_reuse: false
+  # Every participant plays main-round maps of their own, drawn by the map generator with the
+  # paper's 8x8 statistics (9 holes, 9 slippery cells, 25 fog cells, 7 human and 5 robot
+  # errors) from seeds only the database knows. The paper played six of Study 1's published
+  # maps (MAP4, MAP5, MAP7, MAP8, MAP10, MAP12): anyone can match a board against those files
+  # and read the slippery cells, so they are for simulations and demos
+  # (docs/study-server.md, "Keeping maps secret"). MAP0..MAP3 stay the demo and practice maps.
+  generate:
+    per: participant
 
 demo:
   map: MAP0

@@ -135,7 +135,9 @@ class AnswersRequest(Strict):
 
 
 class RankingRequest(Strict):
-    ranking: list[Text] = Field(max_length=50, description="condition ids, best first")
+    ranking: list[Annotated[Text, Field(max_length=64)]] = Field(
+        max_length=50, description="the ranking page's robot keys (conditions[].key), best "
+        "first; the keys are the participant's own and name no condition")
     confirm_unchanged: bool = Field(default=False, description="true: the participant "
                                     "confirmed the order the page started in")
 

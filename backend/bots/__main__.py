@@ -15,10 +15,13 @@ import os
 import secrets
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
+from backend.bots.conditions import study_condition_ids
 from backend.bots.runner import RunSettings, run_bots
 from backend.bots.summary import render, summarise
 from backend.humans.population import HumanFactory, parse_population
+from backend.settings import Settings
 
 EXAMPLES = """examples:
   python -m backend.bots --study demo --n 20 \\
@@ -99,6 +102,10 @@ def build_parser() -> argparse.ArgumentParser:
                              "python -m backend entry-key --study S --kind bot); default: "
                              "STUDY_BOT_KEY. Without one the server would count the bots as "
                              "real participants, so none is refused")
+    parser.add_argument("--study-dir", type=Path, default=None, metavar="DIR",
+                        help="the study files that name the robots' condition ids in the "
+                             "summary (the participant API shows only their labels; default: "
+                             "the server's STUDY_STUDY_DIR, else study_config/)")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
     parser.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     return parser
@@ -124,8 +131,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                            retry_for_s=args.retry_for or 0.0, arrive_over_s=args.arrive_over,
                            entry_key=args.key)
     results = run_bots(settings, progress=None if args.quiet else sys.stderr)
+    study_dir = args.study_dir or Settings().study_dir
     summary = summarise(results, study=args.study, url=args.url, seed=args.seed,
-                        concurrency=concurrency)
+                        concurrency=concurrency,
+                        condition_ids=study_condition_ids(study_dir, args.study))
     print(json.dumps(summary, indent=2) if args.json else render(summary))
     return 0 if summary["failed"] == 0 else 1
 

@@ -62,11 +62,12 @@ def _number(item: Mapping[str, Any], rng: random.Random) -> int | float:
     return min(high, max(low, round(rng.uniform(low, high), 2)))
 
 
-def random_ranking(conditions: Sequence[Mapping[str, Any]], rng: random.Random) -> list[str]:
-    """A random complete ranking (best first) of the ranking page's ``conditions``."""
-    ids = [str(c["id"]) for c in conditions]
-    rng.shuffle(ids)
-    return ids
+def random_ranking(robots: Sequence[Mapping[str, Any]], rng: random.Random) -> list[str]:
+    """A random complete ranking (best first) of the ranking page's robots (its
+    ``conditions``), by their opaque keys, as the browser sends it."""
+    keys = [str(robot["key"]) for robot in robots]
+    rng.shuffle(keys)
+    return keys
 
 
 def comprehension_answers(instrument: Mapping[str, Any], previous: Mapping[str, Any],

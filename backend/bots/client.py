@@ -91,7 +91,6 @@ class BotResult:
     participant_code: str | None = None
     completion_code: str | None = None
     rounds: list[RoundRecord] = field(default_factory=list)
-    condition_ids: dict[str, str] = field(default_factory=dict)  # label -> id (ranking page)
     failure: Failure | None = None
     entry_wait_s: float = 0.0  # time spent on the holding page (the study was full for now)
 
@@ -279,12 +278,10 @@ class BotParticipant:
             self._play_round(api, page)
             return self._submit(api, "/api/v1/me/continue", None)
         if kind == "ranking":
-            conditions = page["conditions"]
-            self.result.condition_ids.update({str(c["label"]): str(c["id"])
-                                              for c in conditions})
-            ranking = random_ranking(conditions, self.answer_rng)
+            robots = page["conditions"]  # labels and opaque keys: the page names no condition
+            ranking = random_ranking(robots, self.answer_rng)
             # the list starts in the participant's own order: keeping it must be confirmed
-            unchanged = ranking == [str(c["id"]) for c in conditions]
+            unchanged = ranking == [str(robot["key"]) for robot in robots]
             return self._submit(api, "/api/v1/me/ranking",
                                 {"ranking": ranking, "confirm_unchanged": unchanged})
         raise BotFailed("bot unknown_page", f"the bots do not know the page kind {kind!r}")

@@ -1,11 +1,12 @@
 """How each robot condition played with the bots: goal rate, interventions per turn, repeats.
 
-Rounds are grouped by kind and condition: main rounds by the condition's id (the ranking page
-maps each participant-facing label to its id), demo and practice rounds apart, so a
-``no_assist`` practice robot never dilutes a main condition's intervention rate. A label whose
-id no page revealed is named by its slug (``"Demo robot"`` -> ``demo_robot``).
+Rounds are grouped by kind and condition: main rounds by the condition's id, demo and practice
+rounds apart, so a ``no_assist`` practice robot never dilutes a main condition's intervention
+rate. The participant API names no condition (only labels), so the ids come from the study's
+file in a local study folder (``study_condition_ids``); a label it does not name is named by
+its slug (``"Demo robot"`` -> ``demo_robot``).
 
-Everything comes from the participant-facing replies the bots saw (``records.py``): the round
+Every figure comes from the participant-facing replies the bots saw (``records.py``): the round
 totals from the final board, the per-turn figures from the turn replies.
 """
 
@@ -15,13 +16,36 @@ import re
 import statistics
 from collections import defaultdict
 from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
 from typing import Any
+
+import yaml
 
 from backend.bots.records import RoundRecord, TurnRecord
 
 KIND_ORDER = ("main", "practice", "demo")  # the comparison first, the warm-up rounds after
 LINE_FIELDS = ("rounds", "goal_rate", "interventions_per_turn", "max_repeat_interventions",
                "falls_per_round", "mean_team_reward", "fallbacks")
+
+
+def study_condition_ids(study_dir: Path, slug: str) -> dict[str, str]:
+    """Label -> condition id of every robot of the study ``slug`` (its conditions and the
+    demo and practice robots written inline), read from its file in ``study_dir`` as plain
+    YAML: a bot uses no server code. Empty when no readable file there has that slug."""
+    for path in sorted([*study_dir.glob("*.yaml"), *study_dir.glob("*.yml")]):
+        try:
+            doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, yaml.YAMLError):
+            continue
+        if isinstance(doc, dict) and doc.get("slug") == slug:
+            practice = doc.get("practice")
+            warmups = [doc.get("demo"), *(practice if isinstance(practice, list) else [])]
+            declared = doc.get("conditions")
+            robots = [*(declared if isinstance(declared, list) else []),
+                      *(w.get("condition") for w in warmups if isinstance(w, dict))]
+            return {str(r["label"]): str(r["id"]) for r in robots
+                    if isinstance(r, dict) and "label" in r and "id" in r}
+    return {}
 
 
 def condition_name(label: str, ids: Mapping[str, str]) -> str:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import statistics
 from collections import defaultdict
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 from backend.bots.client import BotResult
@@ -19,17 +19,17 @@ MESSAGES_PER_ERROR = 3
 
 
 def summarise(results: Sequence[BotResult], *, study: str, url: str, seed: int,
-              concurrency: int) -> dict[str, Any]:
+              concurrency: int, condition_ids: Mapping[str, str] | None = None,
+              ) -> dict[str, Any]:
+    """``condition_ids`` (label -> id, ``conditions.study_condition_ids``) names the rows;
+    the participant API itself names no condition."""
+    ids = dict(condition_ids or {})
     completed = [r for r in results if r.completed]
     times = [r.seconds for r in completed]
     rounds = [rd for r in results for rd in r.rounds]
     populations: dict[str, list[BotResult]] = defaultdict(list)
-    ids: dict[str, str] = {}
     for result in results:
         populations[result.population].append(result)
-        # labels are the study's, so a bot that failed before the ranking page is named by
-        # the ids the others saw
-        ids.update(result.condition_ids)
     return {
         "study": study, "url": url, "seed": seed, "concurrency": concurrency,
         "participants": len(results), "completed": len(completed),
@@ -41,13 +41,13 @@ def summarise(results: Sequence[BotResult], *, study: str, url: str, seed: int,
                   "per_participant": (sum(r.moves for r in results) / len(results)
                                       if results else None)},
         "rounds": {"finished": len(rounds), "main": sum(rd.kind == "main" for rd in rounds)},
-        "reward_by_condition": _rewards(results),
+        "reward_by_condition": _rewards(results, ids),
         "conditions": by_condition(rounds, ids),
         "populations": {spec: {"participants": len(group),
                                "completed": sum(r.completed for r in group),
                                "failed": sum(not r.completed for r in group),
                                "moves": sum(r.moves for r in group),
-                               "reward_by_condition": _rewards(group)}
+                               "reward_by_condition": _rewards(group, ids)}
                         for spec, group in populations.items()},
     }
 
@@ -66,11 +66,9 @@ def _errors(results: Iterable[BotResult]) -> list[dict[str, Any]]:
             for kind in sorted(counts, key=lambda k: (-counts[k], k))]
 
 
-def _rewards(results: Iterable[BotResult]) -> dict[str, dict[str, Any]]:
+def _rewards(results: Iterable[BotResult], ids: Mapping[str, str]) -> dict[str, dict[str, Any]]:
     scores: dict[str, list[float]] = defaultdict(list)
-    ids: dict[str, str] = {}
     for result in results:
-        ids.update(result.condition_ids)
         for round_ in result.rounds:
             if round_.kind == "main":
                 scores[round_.condition_label].append(round_.score)

@@ -105,7 +105,8 @@ def round_rows(session: Session, slug: str, *, include_bots: bool, include_pilot
         Round.id, Round.participant_id, Participant.public_id, Participant.study_id,
         Round.index.label("round_index"), Round.kind,
         Round.main_index, Round.condition_id, Round.policy, Round.style, Round.map_name,
-        Round.seed, Round.status, Round.reached_goal, Round.steps_used, Round.falls,
+        Round.map_text, Round.map_source, Round.map_seed, Round.seed, Round.status,
+        Round.reached_goal, Round.steps_used, Round.falls,
         Round.detections, Round.interventions, Round.score, Round.started_at,
         Round.finished_at, fallbacks)
         .join(Participant, Round.participant_id == Participant.id)
@@ -123,7 +124,8 @@ def step_rows(session: Session, slug: str, *, include_bots: bool,
         Step.robot_direction, Step.robot_message, Step.explanation, Step.pos_before,
         Step.pos_after, Step.fell, Step.reward, Step.steps_after, Step.done, Step.received_at,
         Step.decided_at, Step.client_rt_ms, Step.decision_ms, Step.response_ms, Step.n_sims,
-        Step.fallback, Step.belief, Step.response, Round.map_name, Round.rules)
+        Step.fallback, Step.belief, Step.response, Round.map_name, Round.map_text,
+        Round.rules)
         .join(Round, Step.round_id == Round.id)
         .join(Participant, Round.participant_id == Participant.id)
         .where(*_in_export(slug, include_bots, include_pilots))

@@ -16,6 +16,7 @@ from typing import Any, ClassVar
 
 from sqlalchemy import (
     JSON,
+    BigInteger,
     Boolean,
     DateTime,
     Float,
@@ -123,6 +124,11 @@ class Round(Base):
     kind: Mapped[str] = mapped_column(String(10))  # demo | practice | main
     main_index: Mapped[int | None] = mapped_column(Integer)  # 0.. among main rounds
     map_name: Mapped[str] = mapped_column(String(40))
+    # the map as played, in the map-file format: a generated map exists nowhere else, and a
+    # library map edited later still replays as it was (None: stored before it was kept)
+    map_text: Mapped[str | None] = mapped_column(Text)
+    map_source: Mapped[str | None] = mapped_column(String(12))  # shipped | private | generated
+    map_seed: Mapped[int | None] = mapped_column(BigInteger)  # a generated map's seed
     condition_id: Mapped[str] = mapped_column(String(40))
     policy: Mapped[str] = mapped_column(String(30))
     style: Mapped[str | None] = mapped_column(String(30))
@@ -294,6 +300,18 @@ class EntryKey(Base):
     max_uses: Mapped[int | None] = mapped_column(Integer)
     uses: Mapped[int] = mapped_column(Integer, default=0)
     revoked_at: Mapped[datetime | None] = mapped_column()
+
+
+class MapSecret(Base):
+    """A study's secret for generating its maps (``maps.generate``): the seeds of its maps
+    derive from it, so nobody without the database can work out which maps it plays. Created
+    on first use; never sent anywhere, never exported."""
+
+    __tablename__ = "map_secrets"
+
+    study_slug: Mapped[str] = mapped_column(String(64), primary_key=True)
+    secret: Mapped[str] = mapped_column(String(64))
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
 
 
 class AuditEntry(Base):

@@ -12,6 +12,7 @@ from sqlalchemy.orm import Session
 
 from backend.db.models import (
     Event,
+    MapSecret,
     PageVisit,
     Participant,
     QuestionnaireResponse,
@@ -279,3 +280,22 @@ def delete_participant_data(session: Session, participant_id: int) -> dict[str, 
         result = session.execute(statement)
         counts[name] = result.rowcount if isinstance(result, CursorResult) else 0
     return counts
+
+
+def map_secret(session: Session, study_slug: str, new_secret: str) -> str:
+    """The study's map secret, storing ``new_secret`` if it has none yet. Two first uses at
+    once both end with the one that was stored first."""
+    stored = session.get(MapSecret, study_slug)
+    if stored is not None:
+        return stored.secret
+    savepoint = session.begin_nested()
+    try:
+        session.add(MapSecret(study_slug=study_slug, secret=new_secret))
+        session.flush()
+    except IntegrityError:
+        savepoint.rollback()
+        winner = session.get(MapSecret, study_slug, populate_existing=True)
+        assert winner is not None  # the insert that beat this one
+        return winner.secret
+    savepoint.commit()
+    return new_secret

@@ -12,12 +12,14 @@ from __future__ import annotations
 import dataclasses
 import math
 import random
+from collections.abc import Collection
 from dataclasses import dataclass
 from typing import Any
 
 from backend.domain.errors import DomainError, MapError
 from backend.domain.grid import GridMap, Layout, mask_of
 from backend.domain.mapfile import check_map_name, check_reachable
+from backend.domain.routes import cut_shortcuts, shortest_path, winding_route
 
 DEFAULT_MAX_ATTEMPTS = 1000
 
@@ -50,11 +52,17 @@ def generate_map(
     false_negative_fraction: float = 0.5,
     start: tuple[int, int] | None = None,
     goal: tuple[int, int] | None = None,
+    route_length: tuple[int, int] | None = None,
     name: str = "GENERATED",
     notes: str | None = None,
     max_attempts: int = DEFAULT_MAX_ATTEMPTS,
 ) -> GridMap:
     """Draw a random map (start top-left and goal bottom-right unless given as (row, col)).
+
+    ``route_length`` (lowest, highest moves): first lay a winding safe route of a length drawn
+    from that range, put the holes off it and the slippery cells first where they cut the ways
+    shorter than the route (``backend.domain.routes``), as in the paper's maps; None scatters
+    holes and slippery cells uniformly (short, open maps).
 
     Raises DomainError for arguments no map can satisfy and MapError when ``max_attempts``
     draws all left the goal unreachable."""
@@ -77,9 +85,10 @@ def generate_map(
             f"{plan.fog} fog cells, {plan.human} human errors ({plan.human_fog} in fog), "
             f"{plan.robot} robot errors."
         )
+    lengths = _route_lengths(base, route_length)
     unreachable = 0
     for _ in range(max_attempts):
-        grid = _attempt(rng, base, plan, notes)
+        grid = _attempt(rng, base, plan, notes, lengths)
         if grid is None:
             continue
         try:
@@ -216,13 +225,53 @@ def _make_plan(
 # --- drawing -----------------------------------------------------------------------------
 
 
-def _attempt(rng: random.Random, base: Layout, plan: _Plan, notes: str) -> GridMap | None:
-    """One draw; None when the human errors' fog split cannot be met on this layout."""
+def _route_lengths(base: Layout, route_length: tuple[int, int] | None) -> list[int] | None:
+    """The route lengths a draw may pick (those of the start-goal parity), checked once."""
+    if route_length is None:
+        return None
+    low, high = route_length
+    _check_int("route_length's lowest", low, minimum=1)
+    _check_int("route_length's highest", high, minimum=low)
+    (r0, c0), (r1, c1) = base.coords(base.start), base.coords(base.goal)
+    manhattan = abs(r1 - r0) + abs(c1 - c0)
+    lengths = [n for n in range(max(low, manhattan), high + 1) if (n - manhattan) % 2 == 0]
+    if not lengths or lengths[-1] > base.size - 1:
+        raise DomainError(f"route_length {route_length} has no length from {manhattan} "
+                          f"(start to goal) to {base.size - 1} moves of the right parity "
+                          f"(the distance plus an even number)")
+    return lengths
+
+
+def _attempt(rng: random.Random, base: Layout, plan: _Plan, notes: str,
+             lengths: list[int] | None = None) -> GridMap | None:
+    """One draw; None when the human errors' fog split cannot be met on this layout (or no
+    route of the drawn length was found)."""
     free = [c for c in range(base.size) if c not in (base.start, base.goal)]
     fog = _fog_blob(rng, base, free, plan.fog)
-    holes = set(rng.sample(free, plan.holes))
-    open_cells = [c for c in free if c not in holes]
-    slippery = set(rng.sample(open_cells, plan.slippery))
+    if lengths is None:
+        holes = set(rng.sample(free, plan.holes))
+        open_cells = [c for c in free if c not in holes]
+        slippery = set(rng.sample(open_cells, plan.slippery))
+    else:
+        route = winding_route(rng, base, rng.choice(lengths))
+        if route is None or len(free) - (len(route) - 2) < plan.holes + plan.slippery:
+            return None
+        off_route = [c for c in free if c not in set(route)]
+        # walls across the short ways, holes and slippery ice mixed (slippery first, as in
+        # the paper's maps, where holes alone never cut the straight ways off)
+        walls = sorted(cut_shortcuts(rng, base, route, set(), plan.holes + plan.slippery))
+        rng.shuffle(walls)
+        slippery = set(walls[:plan.slippery])
+        holes = set(walls[plan.slippery:])
+        rest = [c for c in off_route if c not in holes and c not in slippery]
+        extra = rng.sample(rest, plan.holes + plan.slippery - len(walls))
+        slippery |= set(extra[:plan.slippery - len(slippery)])
+        holes |= set(extra[len(extra) - (plan.holes - len(holes)):]) if plan.holes > len(holes) \
+            else set()
+        safe_way = shortest_path(base, holes | slippery, rng)
+        if safe_way is None or len(safe_way) - 1 < lengths[0]:
+            return None  # the cells ran out before every short way was cut: draw again
+        open_cells = [c for c in free if c not in holes]
     slip_cells = [c for c in open_cells if c in slippery]
     ice_cells = [c for c in open_cells if c not in slippery]
     human = _pick_errors(rng, slip_cells, ice_cells, plan.human_fn, plan.human - plan.human_fn,
@@ -231,9 +280,74 @@ def _attempt(rng: random.Random, base: Layout, plan: _Plan, notes: str) -> GridM
         return None
     robot = rng.sample(slip_cells, plan.robot_fn) + rng.sample(ice_cells,
                                                                plan.robot - plan.robot_fn)
+    if lengths is not None:
+        # neither agent knows the way (the paper: "neither the robot nor the human is aware of
+        # this path"): each sees two cells of the route as slippery, where its errors allow
+        assert route is not None
+        on_route = [c for c in route[1:-1] if c not in slippery]
+        # and where one is wrong the other is usually right, as in the paper's maps (0.7
+        # error cells shared), so that together they can find the way
+        for needed in (1, 2):
+            human = _one_on_route(rng, human, ice_cells, on_route, fog, at_least=needed,
+                                  avoid=set(robot))
+            robot = _one_on_route(rng, robot, ice_cells, on_route, 0, at_least=needed,
+                                  avoid=set(human))
+        # and its false negatives rather not open a short way through slippery ice that it
+        # would then believe safe (the paper's robot sees no way at all on 8 of 10 maps)
+        human = _cut_off_view(rng, base, holes, slippery, human, fog, tries=CUT_OFF_TRIES,
+                              avoid=set(robot))
+        robot = _cut_off_view(rng, base, holes, slippery, robot, 0, tries=CUT_OFF_TRIES,
+                              avoid=set(human))
     return GridMap(layout=dataclasses.replace(base, holes=mask_of(holes), fog=fog),
                    slippery=mask_of(slippery), human_errors=mask_of(human),
                    robot_errors=mask_of(robot), notes=notes)
+
+
+CUT_OFF_TRIES = 6
+
+
+def _cut_off_view(rng: random.Random, base: Layout, holes: set[int], slippery: set[int],
+                  errors: list[int], fog: int, *, tries: int,
+                  avoid: Collection[int] = ()) -> list[int]:
+    """``errors`` with its false negatives (slippery seen as safe) moved, up to ``tries``
+    times, to other slippery cells of the same fog state until the agent's view shows no way
+    to the goal; as drawn when no such move was found."""
+    def view_open(chosen: list[int]) -> bool:
+        seen = (slippery ^ set(chosen)) | holes
+        return shortest_path(base, seen, rng) is not None
+
+    current = list(errors)
+    for _ in range(tries):
+        if not view_open(current):
+            return current
+        false_negatives = [c for c in current if c in slippery]
+        if not false_negatives:
+            break
+        old = rng.choice(false_negatives)
+        others = [c for c in slippery if c not in current and c not in avoid
+                  and (fog >> c & 1) == (fog >> old & 1)]
+        if not others:
+            break
+        new = rng.choice(others)
+        current = [new if c == old else c for c in current]
+    return current if not view_open(current) else errors
+
+
+def _one_on_route(rng: random.Random, errors: list[int], ice_cells: list[int],
+                  on_route: list[int], fog: int, at_least: int = 1,
+                  avoid: Collection[int] = ()) -> list[int]:
+    """``errors`` with one more of its false positives (ice seen as slippery) moved onto the
+    route, keeping whether it is fogged (the fog split stays as planned); unchanged when
+    ``at_least`` are there already or no swap fits."""
+    ice = set(ice_cells)
+    if sum(c in ice for c in errors if c in on_route) >= at_least:
+        return errors
+    swaps = [(old, new) for old in errors if old in ice and old not in on_route for new in on_route
+             if new not in errors and new not in avoid and (fog >> old & 1) == (fog >> new & 1)]
+    if not swaps:
+        return errors
+    old, new = rng.choice(swaps)
+    return [new if c == old else c for c in errors]
 
 
 def _fog_blob(rng: random.Random, base: Layout, free: list[int], count: int) -> int:

@@ -184,9 +184,11 @@ def test_the_questionnaire_names_the_robot_of_the_round_just_played(client: Test
 def test_an_untouched_ranking_needs_a_confirmation(client: TestClient) -> None:
     headers = _enter(client, "pid-rank")
     page = _to(client, headers, "ranking")
-    start = [c["id"] for c in page["conditions"]]
-    assert start == next(p for p in _participant(client, headers).plan
-                         if p["kind"] == "ranking")["conditions"]
+    start = [robot["key"] for robot in page["conditions"]]  # opaque: no condition id
+    config = client.app.state.study.studies["demo"].config  # type: ignore[attr-defined]
+    assert [robot["label"] for robot in page["conditions"]] == [
+        config.condition(c).label for c in next(p for p in _participant(client, headers).plan
+                                                 if p["kind"] == "ranking")["conditions"]]
     refused = client.post("/api/v1/me/ranking", json={"ranking": start}, headers=headers)
     assert refused.status_code == 409 and refused.json()["error"] == "ranking_unchanged"
     assert client.get("/api/v1/me", headers=headers).json()["kind"] == "ranking"

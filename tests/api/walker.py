@@ -61,9 +61,9 @@ def answer_page(client: TestClient, page: dict[str, Any], headers: dict[str, str
     elif kind in ("instructions", "transition", "debrief"):
         reply = client.post("/api/v1/me/continue", headers=headers)
     elif kind == "ranking":
-        ids = [c["id"] for c in page["conditions"]]
+        keys = [robot["key"] for robot in page["conditions"]]
         reply = client.post("/api/v1/me/ranking", headers=headers,
-                            json={"ranking": ids[::-1], "confirm_unchanged": True})
+                            json={"ranking": keys[::-1], "confirm_unchanged": True})
     else:
         raise AssertionError(f"unexpected page {kind}")
     assert reply.status_code == 200, reply.text

@@ -32,8 +32,10 @@ from backend.domain.turns import resolve_turn
 from backend.domain.views import human_view
 from backend.humans.population import parse_human, parse_population
 from backend.map_library import load_maps
+from backend.study.decisions.engine import grid_for
 from backend.study.definitions.instruments import (
     load_instruments,
+    ranking_keys,
     validate_answers,
     validate_ranking,
 )
@@ -283,7 +285,7 @@ def test_a_model_built_from_the_board_only_proposes_legal_actions() -> None:
     rules = {"max_steps": 50, "alpha": 10, "rho": 2, "kappa": 30, "sensor_limit": 3}
     for spec in ("static:psi=0.7,theta=beta(60,40),oracle=true", "dynamic:rule=take_control"):
         round_ = Round(id=1, kind="main", status="playing", last_seq=0, map_name="SMALL3",
-                       rules=rules, world=server_game.initial_world("SMALL3", rules))
+                       rules=rules, world=server_game.initial_world(grid_for("SMALL3"), rules))
         board = server_game.board(round_)
         player = RoundPlayer(parse_human(spec), board, random.Random(1))
         for _ in range(20):
@@ -306,11 +308,11 @@ def test_random_answers_are_valid_and_seeded(instrument_id: str) -> None:
     assert len({json.dumps(a, sort_keys=True) for a in draws}) > 1  # not one fixed answer
 
 
-def test_random_rankings_are_complete_permutations_and_seeded() -> None:
-    conditions = [{"id": f"c{i}", "label": f"Robot {i}"} for i in range(4)]
-    ids = [c["id"] for c in conditions]
-    rankings = [random_ranking(conditions, random.Random(s)) for s in range(30)]
+def test_random_rankings_are_complete_permutations_of_the_keys_and_seeded() -> None:
+    keys = ranking_keys("bot-public-id", [f"c{i}" for i in range(4)])
+    robots = [{"key": key, "label": f"Robot {i}"} for i, key in enumerate(keys)]
+    rankings = [random_ranking(robots, random.Random(s)) for s in range(30)]
     for ranking in rankings:
-        assert validate_ranking(ranking, ids) == ranking
-    assert rankings == [random_ranking(conditions, random.Random(s)) for s in range(30)]
+        assert validate_ranking(ranking, keys) == [keys[key] for key in ranking]
+    assert rankings == [random_ranking(robots, random.Random(s)) for s in range(30)]
     assert len({tuple(r) for r in rankings}) > 5

@@ -183,7 +183,7 @@ def test_a_refusal_because_the_participation_ended_stops_the_bot(
 
 def test_an_untouched_ranking_is_sent_confirmed(monkeypatch: pytest.MonkeyPatch) -> None:
     seen: list[tuple[str, Any]] = []
-    start = [{"id": "only", "label": "Robot A", "colour": None}]
+    start = [{"key": "only", "label": "Robot A", "colour": None}]
 
     def rank(body: dict[str, Any]) -> tuple[int, dict[str, Any]]:
         if body["ranking"] == ["only"] and body.get("confirm_unchanged") is not True:

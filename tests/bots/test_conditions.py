@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import shutil
+from pathlib import Path
+
 import pytest
 
 from backend.bots import BotResult, RoundRecord, TurnRecord, render, summarise
@@ -11,7 +14,9 @@ from backend.bots.conditions import (
     condition_stats,
     longest_repeat,
     machine_line,
+    study_condition_ids,
 )
+from backend.study.definitions import STUDY_CONFIG_DIR
 
 
 def turn(action: str, cell: int, robot: str = "no_assist", *, fell: bool = False,
@@ -92,11 +97,12 @@ def test_machine_line() -> None:
 
 
 def test_summary_and_text_carry_the_rows() -> None:
-    # the second bot failed before the ranking page: its rounds still get the ids
+    # the ids come from the study's file, so a bot that failed early is named by them too
     results = [BotResult(index=0, population="p", completed=True, seconds=1.0,
-                         rounds=[PRACTICE, ROUND_A1, ROUND_B], condition_ids=IDS),
+                         rounds=[PRACTICE, ROUND_A1, ROUND_B]),
                BotResult(index=1, population="p", rounds=[ROUND_A2])]
-    summary = summarise(results, study="s", url="http://x", seed=1, concurrency=1)
+    summary = summarise(results, study="s", url="http://x", seed=1, concurrency=1,
+                        condition_ids=IDS)
     assert [r["condition"] for r in summary["conditions"]] == [
         "bayes_pomcp", "heuristic", "practice_robot"]
     assert summary["conditions"][1]["rounds"] == 2
@@ -107,6 +113,18 @@ def test_summary_and_text_carry_the_rows() -> None:
                                       "2", "1.50", "30.0", "-"]
     lines = [line for line in text if line.startswith("condition=")]
     assert len(lines) == 3 and lines[1] == machine_line(summary["conditions"][1])
+
+
+def test_the_ids_come_from_the_study_file_with_that_slug(tmp_path: Path) -> None:
+    """The participant API names no condition, so the bots read the ids from a study folder."""
+    shutil.copy(STUDY_CONFIG_DIR / "evaluation.yaml", tmp_path / "renamed.yaml")
+    (tmp_path / "broken.yaml").write_text("slug: [unclosed\n")
+    (tmp_path / "odd.yml").write_text("slug: demo\nconditions: nothing\npractice: 3\n")
+    assert study_condition_ids(tmp_path, "evaluation") == {
+        "Robot A": "heuristic", "Robot B": "bayes_pomcp", "Robot C": "adv_bayes_pomcp",
+        "Demo robot": "demo_robot", "Practice robot": "practice_robot"}
+    assert study_condition_ids(tmp_path, "demo") == {}  # its only file names no robot
+    assert study_condition_ids(tmp_path / "missing", "evaluation") == {}
 
 
 def test_turn_records_from_replies() -> None:

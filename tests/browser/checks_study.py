@@ -173,8 +173,8 @@ class Walker:
             self.play()
             self.page = self.post("/api/v1/me/continue")
         elif kind == "ranking":
-            ids = [c["id"] for c in page["conditions"]]
-            self.page = self.post("/api/v1/me/ranking", {"ranking": ids[::-1]})
+            keys = [robot["key"] for robot in page["conditions"]]
+            self.page = self.post("/api/v1/me/ranking", {"ranking": keys[::-1]})
         elif kind in ("instructions", "transition", "debrief"):
             self.page = self.post("/api/v1/me/continue")
         else:

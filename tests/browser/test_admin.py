@@ -68,6 +68,13 @@ def test_sign_in_live_table_and_replay(page: Page, live_server: LiveServer, shot
     expect(page.locator("#replay-step")).to_contain_text("Participant proposed")
     page.keyboard.press("End")
     expect(page.locator("#replay-position")).to_have_text(f"Turn {total} of {total}")
+    # the map twice: as the participant saw it (no hidden cells) and as stored (with them)
+    expect(page.locator("#replay-map-meta")).to_contain_text("shipped")
+    cells = page.locator("#replay-board .cell").count()
+    assert page.locator("#replay-map-seen .cell").count() == cells
+    assert page.locator("#replay-map-stored .cell").count() == cells
+    assert page.locator("#replay-map-seen .piece-true-slippery").count() == 0
+    assert page.locator("#replay-map-stored .piece-true-slippery").count() >= 1
     page.screenshot(path=str(shots / "admin-replay.png"), full_page=True)
 
     page.goto(f"{live_server.url}/admin/studies/demo/results?include_bots=true")

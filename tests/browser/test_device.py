@@ -289,7 +289,7 @@ def test_every_page_of_a_study_fits_a_phone_without_scrolling_sideways(
             if kind == "questionnaire":
                 _fill_questionnaire(page, "mouse")
             elif kind == "ranking":
-                page.locator("#ranking [data-condition]").first.locator(
+                page.locator("#ranking [data-key]").first.locator(
                     "[data-move='down']").click()
                 page.click("#submit")
             else:

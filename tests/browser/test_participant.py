@@ -93,18 +93,18 @@ def _answer_comprehension(page: Page, mode: Mode, wrong: int = 0) -> None:
 def _rank(page: Page, mode: Mode, keep_order: bool = False) -> None:
     """Move the first robot to the bottom and send the list; with ``keep_order`` send the
     list untouched, which first asks in a dialog (answered "Yes, submit it")."""
-    rows = page.locator("#ranking [data-condition]")
+    rows = page.locator("#ranking [data-key]")
     if keep_order:
         press(page, mode, "#submit")
         confirm_unchanged(page, mode)
         return
-    first = rows.nth(0).get_attribute("data-condition")
+    first = rows.nth(0).get_attribute("data-key")
     last_index = rows.count() - 1
     if mode == "keyboard":
-        press(page, "keyboard", f"[data-condition='{first}'] [data-move='down']")
+        press(page, "keyboard", f"[data-key='{first}'] [data-move='down']")
     else:  # drag the first robot below the last
         rows.nth(0).drag_to(rows.nth(last_index))
-    expect(rows.nth(0)).not_to_have_attribute("data-condition", str(first))
+    expect(rows.nth(0)).not_to_have_attribute("data-key", str(first))
     press(page, mode, "#submit")
     expect(page.locator("#unchanged-dialog")).to_be_hidden()  # a changed list is not asked about
 

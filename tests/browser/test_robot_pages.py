@@ -106,16 +106,23 @@ def test_transitions_and_questionnaires_name_the_robot(
     assert page_kind(page) == "ranking"
 
 
-def _at_ranking(browser: Browser, server: LiveServer, pid: str) -> tuple[Page, list[str]]:
+def _shown(tab: Page) -> list[tuple[str, str]]:
+    """(key, label) of each ranking row, top first: the page's opaque keys, never ids."""
+    shown = tab.eval_on_selector_all(
+        "#ranking [data-key]",
+        "rows => rows.map(r => [r.dataset.key, r.querySelector('.rank-name').textContent])")
+    return [(str(key), str(label).strip()) for key, label in shown]
+
+
+def _at_ranking(browser: Browser, server: LiveServer,
+                pid: str) -> tuple[Page, list[tuple[str, str]]]:
     walker = Walker(server, pid)
     walker.until(lambda p: p["kind"] == "ranking")
     walker.close()
     tab = browser.new_context(viewport={"width": 1280, "height": 800}).new_page()
     take_over(tab, server, walker)
     assert page_kind(tab) == "ranking"
-    shown = tab.eval_on_selector_all("#ranking [data-condition]",
-                                     "rows => rows.map(r => r.dataset.condition)")
-    return tab, [str(c) for c in shown]
+    return tab, _shown(tab)
 
 
 def _start_order(server: LiveServer, pid: str) -> list[str]:
@@ -146,19 +153,22 @@ def test_each_participant_ranks_from_their_own_start_order_and_confirms_it_untou
     first = next(iter(orders))
     other = next(p for p, o in orders.items() if o != orders[first])
     tabs: dict[str, Page] = {}
+    keys: dict[str, list[str]] = {}
     for pid in (first, other):
         tab, shown = _at_ranking(browser, live_server, pid)
-        assert shown == orders[pid]  # the stored order, as the page shows it
+        # the stored order, as the page shows it
+        assert [label for _, label in shown] == [ROBOTS[c][0] for c in orders[pid]]
         tab.reload()
         tab.wait_for_selector("body[data-page='ranking']")
-        again = tab.eval_on_selector_all("#ranking [data-condition]",
-                                         "rows => rows.map(r => r.dataset.condition)")
-        assert again == orders[pid]  # and again after a reload
-        for row in orders[pid]:  # each robot with its colour
-            swatch = f"[data-condition='{row}'] .robot-swatch"
-            assert _background(tab, swatch) == _rgb(ROBOTS[row][1])
+        assert _shown(tab) == shown  # and again after a reload, with the same keys
+        keys[pid] = [key for key, _ in shown]
+        assert not set(keys[pid]) & set(ROBOTS)  # opaque keys, no condition id
+        for key, condition in zip(keys[pid], orders[pid], strict=True):  # robots' colours
+            swatch = f"[data-key='{key}'] .robot-swatch"
+            assert _background(tab, swatch) == _rgb(ROBOTS[condition][1])
         tabs[pid] = tab
     assert orders[first] != orders[other]
+    assert not set(keys[first]) & set(keys[other])  # each participant's keys are their own
 
     # untouched: the page asks first, in a modal dialog; Escape goes back to the list
     tab = tabs[first]
@@ -174,7 +184,7 @@ def test_each_participant_ranks_from_their_own_start_order_and_confirms_it_untou
     tab.screenshot(path=str(shots / "ranking-unchanged-dialog.png"))
     tab.keyboard.press("Escape")
     expect(dialog).to_be_hidden()
-    expect(tab.locator("#ranking [data-condition]").first).to_be_focused()
+    expect(tab.locator("#ranking [data-key]").first).to_be_focused()
     assert _ranks(live_server, first) == []
     # "Let me change it" also just closes it; "Yes, submit it" sends the order as it is
     tab.click("#submit")
@@ -188,8 +198,7 @@ def test_each_participant_ranks_from_their_own_start_order_and_confirms_it_untou
 
     # a changed order goes through without a question
     tab = tabs[other]
-    moved = orders[other][0]
-    tab_to(tab, f"[data-condition='{moved}']")
+    tab_to(tab, f"[data-key='{keys[other][0]}']")  # the robot at the top
     tab.keyboard.press("ArrowDown")
     with next_page(tab):
         tab.click("#submit")
@@ -199,6 +208,26 @@ def test_each_participant_ranks_from_their_own_start_order_and_confirms_it_untou
     assert _ranks(live_server, other) == expected
     for tab in tabs.values():
         tab.context.close()
+
+
+def test_a_refused_ranking_marks_its_rows_by_key_and_names_no_condition(
+        browser: Browser, live_server: LiveServer) -> None:
+    """A tampered page (the second row given the first row's key) is refused: the rows with
+    that key say so, the robot left unranked (no row has its key now) is the general message,
+    and nothing is stored."""
+    tab, shown = _at_ranking(browser, live_server, "rank-forged")
+    (first, _), (second, _) = shown[0], shown[1]
+    tab.eval_on_selector(f"[data-key='{second}']", "(row, key) => { row.dataset.key = key; }",
+                         first)
+    tab.click("#submit")  # no longer the start order: sent without asking
+    summary = tab.locator("#error-summary")
+    expect(summary).to_be_visible()
+    expect(tab.locator(".rank-row.has-error")).to_have_count(2)
+    expect(summary).to_contain_text("appears more than once")
+    expect(summary).to_contain_text("did not match the robots on this page")
+    assert not any(condition in summary.inner_text() for condition in ROBOTS)
+    assert page_kind(tab) == "ranking" and _ranks(live_server, "rank-forged") == []
+    tab.context.close()
 
 
 def _debrief_then_complete(tab: Page, shots: Path) -> None:

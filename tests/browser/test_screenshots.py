@@ -186,7 +186,7 @@ def _whole_study(page: Page, server: LiveServer, shots: Shots, pid: str) -> None
     expect(page.locator("#about-robot")).to_contain_text(robots[0])
     shots.take(page, "questionnaire-robot", "questionnaire")
     _until(page, "ranking")
-    expect(page.locator("#ranking [data-condition]")).to_have_count(len(robots))
+    expect(page.locator("#ranking [data-key]")).to_have_count(len(robots))
     shots.take(page, "ranking", "ranking")
     page.click("#submit")  # untouched: the page asks first
     expect(page.locator("#unchanged-dialog")).to_be_visible()

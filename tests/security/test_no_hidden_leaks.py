@@ -186,7 +186,10 @@ def test_no_reply_reveals_hidden_cells_or_maps(recording: RecordingClient, slug:
         rounds = {r.id: r for r in session.scalars(select(Round))}
     assert rounds, "the walk played no round"
     names = set(load_maps())
-    assert {r.map_name for r in rounds.values()} <= names
+    generated = {r.map_name for r in rounds.values() if r.map_source == "generated"}
+    assert {r.map_name for r in rounds.values()} - generated <= names
+    for reply in replies:  # nor the name of a generated map
+        assert not any(name in reply.text for name in generated), reply.request.url.path
     robots = {condition.policy for condition in config.conditions}
     assert robots <= {r.policy for r in rounds.values()}, "every robot should have played"
     shown_boards = 0
@@ -196,7 +199,7 @@ def test_no_reply_reveals_hidden_cells_or_maps(recording: RecordingClient, slug:
         for board in boards(payload):
             shown_boards += 1
             round_ = rounds[board["round_id"]]
-            game = Game(grid_for(round_.map_name), RoundParams(**round_.rules))
+            game = Game(grid_for(round_.map_name, round_.map_text), RoundParams(**round_.rules))
             final = WorldState(*round_.world)
             learnt = game.human_believed(final)
             # a true slippery cell the participant had not learnt by the end of the round

@@ -51,13 +51,24 @@ ROUND_COLUMNS: tuple[Column, ...] = (
     string("condition_label", "the name participants saw for the robot", free=True),
     string("policy", "the robot's policy", get_args(PolicyName), required=True),
     string("style", "the heuristic's intervention style", get_args(StyleName)),
-    string("map_name", "the map (never shown to participants)", required=True),
+    string("map_name", "the map (never shown to participants); a generated map's name is "
+                       "the study's gen-<k> or, per participant, <public id prefix>-<k>",
+           required=True),
+    string("map_source", "where the map came from: shipped (published with the code), "
+                         "private (STUDY_MAPS_DIR) or generated; empty in rounds stored "
+                         "before it was kept", ("shipped", "private", "generated")),
+    integer("map_seed", "a generated map's seed (maps.generate regenerates it); empty for "
+                        "library maps"),
     integer("map_rows", "the map's rows (shown to participants)"),
     integer("map_cols", "the map's columns (cell = row * map_cols + column)"),
     integer("start_cell", "the start cell (shown to participants)", CELL),
     integer("goal_cell", "the goal cell (shown to participants)", CELL),
     string("hole_cells", f"the holes, shown to participants from the start: {CELLS}"),
     string("fog_cells", f"cells in fog (their ice cannot be seen until known): {CELLS}"),
+    string("slippery_cells", f"the truly slippery cells (never shown to participants): {CELLS}"),
+    string("human_error_cells", "cells the participant's view gets wrong (slippery shown "
+                                f"safe or the reverse): {CELLS}"),
+    string("robot_error_cells", f"cells the robot's own map gets wrong: {CELLS}"),
     integer("seed", "the round's random seed (replays the robot's decisions)", required=True),
     string("status", "playing or finished", ("playing", "finished"), required=True),
     boolean("reached_goal", "the goal was reached", required=True),

@@ -14,7 +14,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
-from backend.domain.grid import Direction, Layout, cells_of
+from backend.domain.errors import MapError
+from backend.domain.grid import Direction, GridMap, cells_of
 from backend.domain.rules import Game
 from backend.study.data.cells import joined
 from backend.study.decisions.engine import grid_for
@@ -83,30 +84,40 @@ class Board:
 
 
 @lru_cache(maxsize=256)
-def _layout(map_name: str) -> Layout | None:
+def _grid(map_name: str, map_text: str | None) -> GridMap | None:
     try:
-        return grid_for(map_name).layout
-    except KeyError:  # a map no longer in the library
+        return grid_for(map_name, map_text)
+    except (KeyError, MapError):  # a map no longer in the library
         return None
 
 
-def layout_columns(map_name: str) -> dict[str, Any]:
-    """The public layout of a round's map, for rounds.csv (empty if the map is gone)."""
-    layout = _layout(map_name)
-    if layout is None:
-        return {"map_rows": None, "map_cols": None, "start_cell": None, "goal_cell": None,
-                "hole_cells": None, "fog_cells": None}
+def layout_columns(map_name: str, map_text: str | None = None) -> dict[str, Any]:
+    """A round's map for rounds.csv: its public layout and its hidden cells (empty if the map
+    is gone: a round stored before maps were kept, whose library file was removed)."""
+    grid = _grid(map_name, map_text)
+    if grid is None:
+        return dict.fromkeys(LAYOUT_COLUMNS)
+    layout = grid.layout
     return {"map_rows": layout.n_rows, "map_cols": layout.n_cols,
             "start_cell": layout.start, "goal_cell": layout.goal,
             "hole_cells": joined(cells_of(layout.holes)),
-            "fog_cells": joined(cells_of(layout.fog))}
+            "fog_cells": joined(cells_of(layout.fog)),
+            "slippery_cells": joined(cells_of(grid.slippery)),
+            "human_error_cells": joined(cells_of(grid.human_errors)),
+            "robot_error_cells": joined(cells_of(grid.robot_errors))}
 
 
-def initial_board(map_name: str, rules: Mapping[str, Any]) -> Board | None:
+LAYOUT_COLUMNS = ("map_rows", "map_cols", "start_cell", "goal_cell", "hole_cells", "fog_cells",
+                  "slippery_cells", "human_error_cells", "robot_error_cells")
+
+
+def initial_board(map_name: str, map_text: str | None,
+                  rules: Mapping[str, Any]) -> Board | None:
     """The participant's board before the first turn of a round."""
-    if _layout(map_name) is None:
+    grid = _grid(map_name, map_text)
+    if grid is None:
         return None
-    game = Game(grid_for(map_name), round_params(rules))
+    game = Game(grid, round_params(rules))
     return Board.from_reply(board_state(game, game.initial_state()))
 
 
@@ -136,11 +147,11 @@ class BoardsBefore:
         self._round: int | None = None
         self._board: Board | None = None
 
-    def before(self, round_id: int, map_name: str, rules: Mapping[str, Any],
-               reply: Any) -> Board | None:
+    def before(self, round_id: int, map_name: str, map_text: str | None,
+               rules: Mapping[str, Any], reply: Any) -> Board | None:
         if round_id != self._round:
             self._round = round_id
-            self._board = initial_board(map_name, rules)
+            self._board = initial_board(map_name, map_text, rules)
         seen = self._board
         self._board = Board.from_reply(reply.get("board") if isinstance(reply, Mapping)
                                        else None)

@@ -128,7 +128,9 @@ def _rounds(session: Session, ex: Export) -> Rows:
             "round_number": r.round_index + 1, "kind": r.kind, "main_index": r.main_index,
             "main_round_number": _plus_one(r.main_index), "condition_id": r.condition_id,
             "condition_label": ex.label(r.study_id, r.condition_id), "policy": r.policy,
-            "style": r.style, "map_name": r.map_name, **layout_columns(r.map_name),
+            "style": r.style, "map_name": r.map_name,
+            "map_source": r.map_source, "map_seed": r.map_seed,
+            **layout_columns(r.map_name, r.map_text),
             "seed": r.seed, "status": r.status, "reached_goal": r.reached_goal,
             "steps_used": r.steps_used, "falls": r.falls, "detections": r.detections,
             "interventions": r.interventions, "fallbacks": r.fallbacks, "score": r.score,
@@ -140,7 +142,7 @@ def _rounds(session: Session, ex: Export) -> Rows:
 def _steps(session: Session, ex: Export) -> Rows:
     boards = BoardsBefore()
     for r in q.step_rows(session, ex.slug, **ex.filters()):
-        board = boards.before(r.round_id, r.map_name, r.rules, r.response)
+        board = boards.before(r.round_id, r.map_name, r.map_text, r.rules, r.response)
         yield {
             "step_id": r.id, "round_id": r.round_id, "participant_id": r.public_id,
             "step_index": r.step_index, "turn_number": r.step_index + 1, "seq": r.seq,

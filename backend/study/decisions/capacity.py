@@ -42,6 +42,9 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from backend.domain import Game, resolve_turn
+from backend.domain.generator import generate_map
+from backend.domain.grid import GridMap
+from backend.domain.mapfile import format_map_text
 from backend.domain.views import human_view
 from backend.humans import BetaSpec, StaticHuman
 from backend.study.decisions.engine import DecisionRequest, compute_decision, grid_for, turn_seed
@@ -116,10 +119,10 @@ def measure_costs(config: StudyConfig, *, turns: int = 40, seed: int = 0) -> lis
     seeded round of a simulated participant (psi 0.7, compliance Beta(75, 25)) on the
     condition's first map, restarted when it ends."""
     costs = []
-    for condition, map_name in _conditions_with_maps(config):
+    for condition, grid in _conditions_with_maps(config):
         settings = condition.model_dump(mode="json")
         rules = asdict(config.round_params())
-        grid = grid_for(map_name)
+        map_name, map_text = grid.name, format_map_text(grid)
         game = Game(grid, config.round_params())
         rng = random.Random(seed)
         human = StaticHuman(0.7, BetaSpec(75, 25))
@@ -131,7 +134,8 @@ def measure_costs(config: StudyConfig, *, turns: int = 40, seed: int = 0) -> lis
                 state, policy_state = game.initial_state(), {}
                 human.reset()
             proposal = human.act(human_view(game, state), rng)
-            request = DecisionRequest(settings=settings, map_name=map_name, rules=rules,
+            request = DecisionRequest(settings=settings, map_name=map_name, map_text=map_text,
+                                      rules=rules,
                                       world=tuple(state), human_action=int(proposal),
                                       policy_state=policy_state, seed=turn_seed(seed, turn))
             started = time.perf_counter()
@@ -293,12 +297,17 @@ def _conditions(config: StudyConfig) -> list[ConditionConfig]:
     return [condition for condition, _ in _conditions_with_maps(config)]
 
 
-def _conditions_with_maps(config: StudyConfig) -> list[tuple[ConditionConfig, str]]:
-    """Every condition a participant meets, each once, with a map it is played on."""
-    seen: dict[str, tuple[ConditionConfig, str]] = {}
+def _conditions_with_maps(config: StudyConfig) -> list[tuple[ConditionConfig, GridMap]]:
+    """Every condition a participant meets, each once, with a map it is played on (for
+    generated maps, one drawn with a fixed seed: the same statistics as those played)."""
+    seen: dict[str, tuple[ConditionConfig, GridMap]] = {}
     for warmup in ([config.demo] if config.demo else []) + list(config.practice):
         condition = config.resolve_condition(warmup.condition)
-        seen.setdefault(condition.id, (condition, warmup.map))
+        seen.setdefault(condition.id, (condition, grid_for(warmup.map)))
+    generated = config.maps.generate
+    main = (generate_map(rng=random.Random(0), name="capacity-sample",
+                         **generated.generator_options())
+            if generated is not None else grid_for(config.maps.pool[0]))
     for condition in config.conditions:
-        seen.setdefault(condition.id, (condition, config.maps.pool[0]))
+        seen.setdefault(condition.id, (condition, main))
     return list(seen.values())

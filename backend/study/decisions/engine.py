@@ -32,9 +32,10 @@ from typing import Any
 
 from backend.domain.actions import HumanAction, RobotAction
 from backend.domain.grid import GridMap
+from backend.domain.mapfile import parse_map_text
 from backend.domain.rules import Game, WorldState
 from backend.domain.views import robot_view
-from backend.map_library import load_maps
+from backend.map_library import study_maps
 from backend.planning.pomcp import PlannerConfig
 from backend.policies.base import NoAssistPolicy, RobotPolicy
 from backend.policies.heuristic import HeuristicPolicy
@@ -46,6 +47,7 @@ from backend.policies.planner import (
     pomcp,
 )
 from backend.study.decisions.orphans import die_with
+from backend.study.definitions.answer_time import MIN_SEARCH_S, search_deadline_s
 from backend.study.definitions.stored import round_params
 
 PLANNER_FACTORIES = {"bayes_pomcp": bayes_pomcp, "adv_bayes_pomcp": adversarial_bayes_pomcp,
@@ -71,6 +73,7 @@ class DecisionRequest:
     human_action: int
     policy_state: dict[str, Any]
     seed: int
+    map_text: str | None = None  # the round's stored map; None: the library map of map_name
 
 
 @dataclass(frozen=True)
@@ -85,16 +88,34 @@ class DecisionResult:
 
 @functools.lru_cache(maxsize=1)
 def _maps() -> dict[str, GridMap]:
-    return load_maps()
+    return study_maps().maps
 
 
-def grid_for(map_name: str) -> GridMap:
+@functools.lru_cache(maxsize=256)
+def _parsed(map_text: str, map_name: str) -> GridMap:
+    return parse_map_text(map_text, source=map_name)
+
+
+def grid_for(map_name: str, map_text: str | None = None) -> GridMap:
+    """The map a round is played on: its stored text when it has one (generated maps exist
+    nowhere else), else the library map of that name (rounds stored before maps were kept)."""
+    if map_text is not None:
+        return _parsed(map_text, map_name)
     return _maps()[map_name]
 
 
 def time_bound(settings: dict[str, Any]) -> float | None:
+    """A condition's search bound: ``max_time_s``, and with an answer time
+    (``min_decision_time_s``) no later than the margin before it, so that a slow search never
+    makes one robot answer later than the others (``definitions.answer_time``)."""
     planner = settings.get("planner") or {}
     bound = planner.get("max_time_s")
+    hold = settings.get("min_decision_time_s")
+    if hold:
+        # a hold too short to search in is refused in a study file; a stored one still gets
+        # the shortest search rather than none
+        before = max(search_deadline_s(float(hold)), MIN_SEARCH_S)
+        bound = before if bound is None else min(float(bound), before)
     return float(bound) if bound is not None else None
 
 
@@ -129,7 +150,7 @@ def build_policy(settings: dict[str, Any], grid: GridMap) -> RobotPolicy:
 def compute_decision(request: DecisionRequest) -> DecisionResult:
     """One robot decision (runs in a worker process)."""
     start = time.perf_counter()
-    grid = grid_for(request.map_name)
+    grid = grid_for(request.map_name, request.map_text)
     game = Game(grid, round_params(request.rules))
     world = WorldState(*request.world)
     policy = build_policy(request.settings, grid)
@@ -153,7 +174,7 @@ def fallback_decision(request: DecisionRequest, reason: str, seconds: float,
     assistance, or the heuristic robot (cheap, no search); the policy's memory is unchanged
     either way, so the next decision continues from the last good one."""
     if policy == "heuristic":
-        grid = grid_for(request.map_name)
+        grid = grid_for(request.map_name, request.map_text)
         game = Game(grid, round_params(request.rules))
         view = robot_view(game, WorldState(*request.world), HumanAction(request.human_action))
         style = str(request.settings.get("style") or "interrupt_explain").upper()

@@ -18,6 +18,8 @@ can mark all of them in one round trip.
 
 from __future__ import annotations
 
+import hashlib
+import hmac
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -318,24 +320,42 @@ def _whole_number(value: Any, expected: str) -> int:
     return int(number)
 
 
-def validate_ranking(answer: Sequence[str], condition_ids: Sequence[str]) -> list[str]:
-    """A complete preference ranking, best first: every id of ``condition_ids`` exactly once."""
+def ranking_keys(participant_secret: str, start_order: Sequence[str]) -> dict[str, str]:
+    """The opaque keys a ranking page shows for its robots, key -> condition id, in the page's
+    start order. A key is an HMAC of the robot's start position keyed by a value the browser
+    never sees (the participant's public id): different for every participant, and it holds
+    nothing about the condition. Derived, not stored, so every worker computes the same keys."""
+    secret = participant_secret.encode()
+    return {"r" + hmac.new(secret, f"ranking:{position}".encode(), hashlib.sha256)
+            .hexdigest()[:16]: condition
+            for position, condition in enumerate(dict.fromkeys(start_order), start=1)}
+
+
+def validate_ranking(answer: Sequence[str], keys: Mapping[str, str]) -> list[str]:
+    """A complete preference ranking, best first: every key of ``keys`` (``ranking_keys``)
+    exactly once. Returns the condition ids in that order. Errors name only the page's keys
+    (under ``ranking``: entries that are none of them, never echoed), so a refusal tells the
+    participant nothing about the conditions."""
     if isinstance(answer, str) or not isinstance(answer, Sequence):
-        raise AnswersInvalid("the ranking must be a list of condition ids",
-                             detail={"ranking": "expected a list of condition ids, best first"})
-    wanted = list(dict.fromkeys(condition_ids))
+        raise AnswersInvalid("the ranking must be a list of the robots' keys",
+                             detail={"ranking": "expected a list of the page's robot keys, "
+                                                "best first"})
     errors: dict[str, str] = {}
     seen: set[str] = set()
+    unknown = 0
     for entry in answer:
-        if not isinstance(entry, str) or entry not in wanted:
-            errors[str(entry)] = "not a condition of this study"
+        if not isinstance(entry, str) or entry not in keys:
+            unknown += 1
         elif entry in seen:
             errors[entry] = "ranked more than once (ties are not allowed)"
         seen.add(str(entry))
-    for cid in wanted:
-        if cid not in seen:
-            errors[cid] = "not ranked"
+    for key in keys:
+        if key not in seen:
+            errors[key] = "not ranked"
+    if unknown:
+        errors["ranking"] = (f"{unknown} of the entries {'is' if unknown == 1 else 'are'} not "
+                             "a robot on this page")
     if errors:
-        raise AnswersInvalid("the ranking must list every condition exactly once",
+        raise AnswersInvalid("the ranking must list every robot on the page exactly once",
                              detail=errors)
-    return list(answer)
+    return [keys[entry] for entry in answer]

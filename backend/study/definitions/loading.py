@@ -12,7 +12,7 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from backend.domain.errors import MapError
-from backend.map_library import load_maps
+from backend.map_library import study_maps
 from backend.study.definitions.files import (
     PathArg,
     Problem,
@@ -31,7 +31,7 @@ INSTRUMENTS_DIR = STUDY_CONFIG_DIR / "instruments"
 
 def default_map_names() -> frozenset[str]:
     try:
-        return frozenset(load_maps())
+        return frozenset(study_maps().maps)
     except MapError as exc:
         raise ConfigError(f"cannot load the map library: {exc}") from None
 
@@ -39,8 +39,8 @@ def default_map_names() -> frozenset[str]:
 def parse_study(text: str, source: str, *, maps: Collection[str] | None = None,
                 instruments: Collection[str] | None = None) -> StudyConfig:
     """Validate one study's YAML text. ``source`` names it in error messages. ``maps`` and
-    ``instruments`` are the known names (dicts work); by default the repository's map library
-    and ``study_config/instruments``."""
+    ``instruments`` are the known names (dicts work); by default the map library (the shipped
+    maps and the private folder, ``STUDY_MAPS_DIR``) and ``study_config/instruments``."""
     doc = parse_yaml(text, source)
     if doc.data is None:
         raise_problems(source, [Problem((), "the file is empty",

@@ -255,10 +255,74 @@ class WarmupRound(_Frozen):
         return self.condition if isinstance(self.condition, str) else self.condition.id
 
 
+Fraction = Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)]
+
+
+class GeneratedMapsConfig(_Frozen):
+    """Main-round maps drawn by ``backend.domain.generator`` from seeds derived from the study's
+    secret (kept in the database), so no published file lists them. The defaults match the
+    paper's 8x8 maps: 9 holes, 9 slippery cells, 25 fog cells, 7 human and 5 robot errors, and
+    a winding safe route of 16 to 30 moves that holes and slippery ice keep the way to go
+    (``bench/map_difficulty.py`` compares them)."""
+
+    # participant: every participant plays maps of their own; study: one pool of
+    # ``pool_size`` maps for everyone, assigned like a written pool
+    per: Literal["participant", "study"] = "participant"
+    pool_size: int | None = Field(default=None, ge=1, le=200)
+    n_rows: int = Field(default=8, ge=3, le=12)
+    n_cols: int = Field(default=8, ge=3, le=12)
+    hole_density: Annotated[float, Field(ge=0, le=0.5, allow_inf_nan=False)] = 0.15
+    slippery_density: Annotated[float, Field(ge=0, le=0.5, allow_inf_nan=False)] = 0.14
+    fog_fraction: Fraction = 0.4
+    n_human_errors: int = Field(default=7, ge=0, le=100)
+    n_robot_errors: int = Field(default=5, ge=0, le=100)
+    human_errors_in_fog: Fraction = 6 / 7
+    false_negative_fraction: Fraction = 0.5
+    # (lowest, highest) moves of the safe route; null scatters holes and slippery ice
+    # uniformly, which gives open maps with 14-move paths on 8x8 (much easier than the paper's)
+    route_length: tuple[Annotated[int, Field(ge=1, le=143)],
+                        Annotated[int, Field(ge=1, le=143)]] | None = (16, 30)
+
+    @model_validator(mode="after")
+    def _pool_size_per_study(self) -> Self:
+        if self.pool_size is not None and self.per != "study":
+            raise rules_error([Problem(("pool_size",), "pool_size is for per: study",
+                                       "remove it: with per: participant every main round "
+                                       "gets a map of its own")])
+        return self
+
+    def generator_options(self) -> dict[str, Any]:
+        """The keyword arguments of ``generate_map`` (everything but ``per`` and the pool)."""
+        return self.model_dump(exclude={"per", "pool_size"})
+
+
 class MapsConfig(_Frozen):
-    pool: tuple[Name, ...] = Field(min_length=1)
+    # names from the map library (the shipped maps and the private folder, STUDY_MAPS_DIR);
+    # empty when the maps are generated
+    pool: tuple[Name, ...] = ()
+    generate: GeneratedMapsConfig | None = None
     assignment: Literal["fixed", "random"] = "fixed"
     allow_reuse: bool = False
+    # a study open to real participants whose main rounds use published maps gets a warning at
+    # start-up (participants could look the maps up); true says that is intended (a demo)
+    allow_public_maps: bool = Field(default=False, strict=True)
+
+    @model_validator(mode="after")
+    def _pool_or_generated(self) -> Self:
+        if self.generate is None and not self.pool:
+            raise rules_error([Problem(("pool",), "no maps for the main rounds",
+                                       "list map names in maps.pool, or add maps.generate")])
+        if self.generate is not None and self.pool:
+            raise rules_error([Problem(("generate",), "both maps.pool and maps.generate",
+                                       "keep one: a written pool or generated maps")])
+        return self
+
+    def generated_names(self, main_rounds: int) -> tuple[str, ...]:
+        """The names of a per-study generated pool (``gen-1`` ...); empty otherwise."""
+        g = self.generate
+        if g is None or g.per != "study":
+            return ()
+        return tuple(f"gen-{k}" for k in range(1, (g.pool_size or main_rounds) + 1))
 
 
 class CapacityConfig(_Frozen):

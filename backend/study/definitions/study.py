@@ -18,6 +18,8 @@ from typing import Self
 from pydantic import Field, ValidationInfo, model_validator
 
 from backend.domain.rules import RoundParams
+from backend.map_library import MAPS_DIR, load_maps, study_maps
+from backend.study.definitions.answer_time import equal_hold_problems, search_bound_problems
 from backend.study.definitions.bonus import BonusConfig
 from backend.study.definitions.checks import (
     AttentionChecksConfig,
@@ -34,6 +36,11 @@ from backend.study.definitions.device import DeviceConfig
 from backend.study.definitions.files import FieldPath, Problem, repeats, rules_error, suggest
 from backend.study.definitions.instruments import Instrument
 from backend.study.definitions.interludes import DebriefConfig, TransitionsConfig
+from backend.study.definitions.map_checks import (
+    generated_problems,
+    public_map_warnings,
+    published_keys,
+)
 from backend.study.definitions.sections import (
     CapacityConfig,
     CompletionConfig,
@@ -105,7 +112,8 @@ class StudyConfig(_Frozen):
         context = info.context if isinstance(info.context, dict) else {}
         problems = study_problems(self, maps=context.get("maps"),
                                   instruments=context.get("instruments"),
-                                  definitions=context.get("instrument_definitions"))
+                                  definitions=context.get("instrument_definitions"),
+                                  from_file=bool(context))
         if problems:
             raise rules_error(problems)
         return self
@@ -169,15 +177,19 @@ class StudyConfig(_Frozen):
 
 
 
-def map_order(config: StudyConfig, rng: random.Random) -> list[str]:
+def map_order(config: StudyConfig, rng: random.Random, *, owner: str = "") -> list[str]:
     """The maps of the main rounds, one per round (``config.main_round_count`` of them).
 
     ``fixed`` takes the pool in its written order, ``random`` a seeded shuffle of it. Only with
     ``maps.allow_reuse`` may the pool be shorter than the rounds: it is then repeated (``random``
-    reshuffles each repetition).
+    reshuffles each repetition). A per-study generated pool is assigned the same way; maps
+    generated per participant are named after ``owner`` (their public id) and the round.
     """
-    pool = list(config.maps.pool)
     needed = config.main_round_count
+    generated = config.maps.generate
+    if generated is not None and generated.per == "participant":
+        return [f"{owner[:8]}-{k}" for k in range(1, needed + 1)]
+    pool = list(config.maps.pool or config.maps.generated_names(needed))
     if len(pool) < needed and not config.maps.allow_reuse:
         raise ConfigError(f"study {config.slug!r}: {needed} main rounds but only {len(pool)} "
                           "maps in maps.pool and maps.allow_reuse is false")
@@ -190,15 +202,37 @@ def map_order(config: StudyConfig, rng: random.Random) -> list[str]:
 # --- rules that span sections ------------------------------------------------------------
 def study_problems(study: StudyConfig, *, maps: Collection[str] | None,
                    instruments: Collection[str] | None,
-                   definitions: Mapping[str, Instrument] | None = None) -> list[Problem]:
+                   definitions: Mapping[str, Instrument] | None = None,
+                   from_file: bool = True) -> list[Problem]:
+    """``from_file`` false: a stored version read back (no validation context), which keeps
+    the answer times it was accepted with (its searches are bounded at run time anyway)."""
+    answer_times = _answer_time_problems(study) if from_file else []
     return [*_condition_problems(study), *_pool_problems(study, maps),
             *_warmup_problems(study, maps), *_questionnaire_problems(study, instruments),
-            *_check_problems(study, instruments, definitions), *_debrief_problems(study)]
+            *_check_problems(study, instruments, definitions), *_debrief_problems(study),
+            *answer_times]
+
+
+def _answer_time_problems(study: StudyConfig) -> list[Problem]:
+    """Equal decision time (``answer_time.py``): one hold for the main rounds, and searches
+    that end a margin before it (demo and practice robots included)."""
+    problems = equal_hold_problems(study.conditions)
+    for i, c in enumerate(study.conditions):
+        problems += search_bound_problems(("conditions", i), c)
+    for where, warmup in _warmup_rounds(study):
+        if isinstance(warmup.condition, ConditionConfig):
+            problems += search_bound_problems((*where, "condition"), warmup.condition)
+    return problems
 
 
 def study_warnings(study: StudyConfig) -> list[str]:
     """What ``validate-config`` and start-up point out without refusing the file."""
-    return attention_warnings(study.estimated_minutes, study.attention_checks)
+    library = study_maps()
+    published = published_keys(load_maps(MAPS_DIR).values())
+    return [*attention_warnings(study.estimated_minutes, study.attention_checks),
+            *public_map_warnings(study.slug, study.maps, library=library.maps,
+                                 published=published,
+                                 recruiting=study.open and not study.pilot)]
 
 
 def _check_problems(study: StudyConfig, instruments: Collection[str] | None,
@@ -265,6 +299,8 @@ def _unknown_map(path: FieldPath, name: str, maps: Collection[str]) -> Problem:
 
 
 def _pool_problems(study: StudyConfig, maps: Collection[str] | None) -> list[Problem]:
+    if study.maps.generate is not None:
+        return generated_problems(study.maps, study.main_round_count)
     pool = study.maps.pool
     problems = []
     if maps is not None:

@@ -102,7 +102,7 @@ def assignment(config: StudyConfig, public_id: str,
     cells = condition_orders(config.counterbalance, [c.id for c in config.conditions])
     rng = random.Random(zlib.crc32(public_id.encode()))
     order = list(order_for(config.counterbalance, cells, cell, rng))
-    maps = list(map_order(config, rng))
+    maps = list(map_order(config, rng, owner=public_id))
     return order, maps, list(build_plan(config, order, maps, rng))
 
 

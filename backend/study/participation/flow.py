@@ -23,13 +23,18 @@ from sqlalchemy.orm import Session
 from backend.db import repo
 from backend.db.models import Event, Participant, QuestionnaireResponse, Round
 from backend.study.decisions.engine import DecisionResult
-from backend.study.definitions.instruments import validate_answers, validate_ranking
+from backend.study.definitions.instruments import (
+    ranking_keys,
+    validate_answers,
+    validate_ranking,
+)
 from backend.study.definitions.plan import Page, progress
 from backend.study.errors import Conflict, InvalidRequest, LimitReached, NotFound, TooLarge
 from backend.study.participation import checking, game, visits
 from backend.study.participation.common import ENDED, StudyContext, hash_token, touch
 from backend.study.participation.common import now as _now
 from backend.study.participation.entry import Entry, enter, resume_session, settle_place
+from backend.study.participation.maps import round_map
 
 __all__ = ["ENDED", "Entry", "StudyContext", "enter", "hash_token", "resume_session", "touch"]
 
@@ -90,8 +95,9 @@ def page_payload(session: Session, ctx: StudyContext,
                     robot=_robot(ctx, page["robot"]) if page.get("robot") else None)
     elif kind == "debrief" and config.debrief is not None:
         body.update(title=config.debrief.title, text=config.debrief.text)
-    elif kind == "ranking":
-        body["conditions"] = [{"id": c, **_robot(ctx, c)} for c in page["conditions"]]
+    elif kind == "ranking":  # opaque keys: a condition id would name the adversarial robot
+        keys = ranking_keys(participant.public_id, page["conditions"])
+        body["conditions"] = [{"key": key, **_robot(ctx, c)} for key, c in keys.items()]
     elif kind == "complete":
         body.update(completion(ctx, participant))
     return body
@@ -128,13 +134,16 @@ def start_round(session: Session, ctx: StudyContext, participant: Participant,
         return existing
     condition = ctx.config.condition(page["condition"])
     rules = asdict(ctx.config.round_params())
+    played = round_map(session, ctx.config, public_id=participant.public_id,
+                       map_name=page["map"], round_kind=page["round_kind"])
     round_ = Round(
         participant_id=participant.id, index=page["round_index"], kind=page["round_kind"],
-        main_index=page["main_index"], map_name=page["map"], condition_id=condition.id,
+        main_index=page["main_index"], map_name=played.name, map_text=played.text,
+        map_source=played.source, map_seed=played.seed, condition_id=condition.id,
         policy=condition.policy, style=condition.style,
         policy_settings=condition.model_dump(mode="json"), rules=rules,
         seed=zlib.crc32(f"{participant.public_id}:{page['round_index']}".encode()) & 0x7FFFFFFF,
-        world=game.initial_world(page["map"], rules), policy_state={})
+        world=game.initial_world(played.grid, rules), policy_state={})
     session.add(round_)
     session.flush()
     if participant.status in ("started", "consented"):
@@ -289,11 +298,12 @@ def continue_(session: Session, participant: Participant) -> None:
 
 def submit_ranking(session: Session, participant: Participant, ranking: list[str], *,
                    confirm_unchanged: bool = False) -> None:
-    """Store a ranking. The order the page started in (the participant's own random order)
-    is accepted only with ``confirm_unchanged``: the page asks first, so that an untouched
-    list is a choice and not the order it happened to start in."""
+    """Store a ranking of the page's robot keys, as the condition ids they stand for. The
+    order the page started in (the participant's own random order) is accepted only with
+    ``confirm_unchanged``: the page asks first, so that an untouched list is a choice and not
+    the order it happened to start in."""
     page = expect(participant, "ranking")
-    ordered = validate_ranking(ranking, page["conditions"])
+    ordered = validate_ranking(ranking, ranking_keys(participant.public_id, page["conditions"]))
     if ordered == list(page["conditions"]) and not confirm_unchanged:
         raise Conflict("the ranking is in the order it started in; confirm that this is your "
                        "ranking", code="ranking_unchanged")

@@ -28,7 +28,7 @@ from backend.db.models import Round, Step
 from backend.domain.actions import HumanAction
 from backend.domain.errors import IllegalActionError
 from backend.domain.explanations import Fall, turn_notice
-from backend.domain.grid import Direction, Layout, cells_of
+from backend.domain.grid import Direction, GridMap, Layout, cells_of
 from backend.domain.rules import Game, WorldState
 from backend.domain.turns import TurnOutcome, resolve_turn
 from backend.domain.views import SENSOR_KNOWN, human_view, informative_actions, sensor_known_reason
@@ -40,7 +40,7 @@ DIRECTIONS = {d.name.lower(): d for d in Direction}
 
 
 def game_for(round_: Round) -> Game:
-    return Game(grid_for(round_.map_name), round_params(round_.rules))
+    return Game(grid_for(round_.map_name, round_.map_text), round_params(round_.rules))
 
 
 def world_of(round_: Round) -> WorldState:
@@ -150,8 +150,8 @@ def turn_wording(outcome: TurnOutcome, layout: Layout) -> dict[str, str | None]:
 
 
 # --- starting and playing -------------------------------------------------------------------
-def initial_world(map_name: str, rules: dict[str, Any]) -> list[Any]:
-    game = Game(grid_for(map_name), round_params(rules))
+def initial_world(grid: GridMap, rules: dict[str, Any]) -> list[Any]:
+    game = Game(grid, round_params(rules))
     return list(game.initial_state())
 
 
@@ -193,7 +193,8 @@ def begin_turn(round_: Round, *, seq: int, action: str,
     if proposal.is_detect:
         check_sensor_target(game, state, proposal)
     request = DecisionRequest(settings=round_.policy_settings, map_name=round_.map_name,
-                              rules=round_.rules, world=tuple(round_.world),
+                              map_text=round_.map_text, rules=round_.rules,
+                              world=tuple(round_.world),
                               human_action=int(proposal), policy_state=round_.policy_state,
                               seed=turn_seed(round_.seed, round_.turns))
     return PendingTurn(round_=round_, seq=seq, participant_id=round_.participant_id,

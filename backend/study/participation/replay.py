@@ -22,16 +22,19 @@ from typing import Any
 from sqlalchemy.orm import Session
 
 from backend.db import repo
-from backend.db.models import Round, Step
+from backend.db.models import Round, Step, Study
 from backend.domain.actions import HumanAction, RobotAction
 from backend.domain.errors import IllegalActionError
 from backend.domain.grid import Direction, cells_of
+from backend.domain.mapfile import format_map_text
 from backend.domain.rules import Game, WorldState
 from backend.domain.turns import resolve_turn
 from backend.study.decisions.engine import DecisionRequest, compute_decision, turn_seed
+from backend.study.definitions.sections import GeneratedMapsConfig
 from backend.study.definitions.stored import round_params
 from backend.study.errors import NotFound
 from backend.study.participation.game import board_state, game_for, world_of
+from backend.study.participation.maps import regenerate
 
 
 @dataclass(frozen=True)
@@ -112,6 +115,7 @@ def replay_round(session: Session, round_id: int) -> dict[str, Any]:
             mismatches.append(Mismatch(len(steps), "final_state", list(stored), list(state)))
     return {
         "round": _round_record(round_),
+        "map": map_record(session, round_, game),
         "frames": frames,
         "steps": [_step_record(step) for step in steps],
         "consistent": not mismatches,
@@ -142,6 +146,37 @@ def _round_record(round_: Round) -> dict[str, Any]:
     }
 
 
+def map_record(session: Session, round_: Round, game: Game) -> dict[str, Any]:
+    """The map the round was played on: as stored (its text, where it came from, the hidden
+    cells), as the participant saw it before the first move, and for a generated map whether
+    its seed and the study's config regenerate exactly the stored map."""
+    grid = game.grid
+    return {
+        "name": round_.map_name, "source": round_.map_source or "library (not stored)",
+        "seed": round_.map_seed, "text": round_.map_text or format_map_text(grid),
+        "as_seen": board_state(game, game.initial_state()),
+        "true_slippery": list(cells_of(grid.slippery)),
+        "human_errors": list(cells_of(grid.human_errors)),
+        "robot_errors": list(cells_of(grid.robot_errors)),
+        "robot_believed": list(cells_of(grid.robot_perceived_slippery)),
+        "regenerated": _regenerates(session, round_),
+    }
+
+
+def _regenerates(session: Session, round_: Round) -> bool | None:
+    """None for a map that was not generated; else whether regenerating agrees."""
+    if round_.map_source != "generated" or round_.map_seed is None:
+        return None
+    participant = repo.participant_by_id(session, round_.participant_id)
+    study = session.get(Study, participant.study_id) if participant is not None else None
+    options = ((study.config or {}).get("maps") or {}).get("generate") if study else None
+    if options is None:
+        return False
+    grid = regenerate(GeneratedMapsConfig.model_validate(options), round_.map_name,
+                      round_.map_seed)
+    return format_map_text(grid) == round_.map_text
+
+
 def decisions_reproduced(round_: Round, steps: Sequence[Step]) -> list[Mismatch]:
     """Recompute every robot decision from the round's seed and the logged proposals; the
     steps whose recomputed answer differs from the log (fallback steps are skipped: the
@@ -153,7 +188,8 @@ def decisions_reproduced(round_: Round, steps: Sequence[Step]) -> list[Mismatch]
     for step in steps:
         human = int(logged_human_action(step.human_action))
         decision = compute_decision(DecisionRequest(
-            settings=round_.policy_settings, map_name=round_.map_name, rules=round_.rules,
+            settings=round_.policy_settings, map_name=round_.map_name,
+            map_text=round_.map_text, rules=round_.rules,
             world=tuple(state), human_action=human, policy_state=policy_state,
             seed=turn_seed(round_.seed, step.index)))
         outcome = resolve_turn(game, state, human, decision.action)

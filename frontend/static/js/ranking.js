@@ -2,7 +2,8 @@
 // pen or touch on the handle), with each row's "Move up"/"Move down" buttons, or with the arrow
 // keys on a focused row. Every change is announced to screen readers. The dragged or focused
 // row itself never leaves the DOM (its neighbours move around it), so focus and the pointer
-// stay where they are. Continue with the list as it started asks first (a dialog).
+// stay where they are. Continue with the list as it started asks first (a dialog). Rows and
+// the ranking sent carry the page's opaque robot keys, which name no condition.
 
 import { api, goToCurrentStep } from "/static/js/net.js";
 import { focusInto, refusal, setBusy, showMessage } from "/static/js/forms.js";
@@ -15,7 +16,7 @@ const summary = document.getElementById("error-summary");
 const summaryList = document.getElementById("error-summary-list");
 const formError = document.getElementById("form-error");
 
-const rows = () => [...list.querySelectorAll("[data-condition]")];
+const rows = () => [...list.querySelectorAll("[data-key]")];
 const nameOf = (row) => row.querySelector(".rank-name").textContent.trim();
 
 function refresh() {
@@ -80,12 +81,12 @@ function moveBy(row, delta) {
 list.addEventListener("click", (event) => {
   const button = event.target.closest("[data-move]");
   if (!button || button.getAttribute("aria-disabled") === "true") return;
-  moveBy(button.closest("[data-condition]"), button.dataset.move === "up" ? -1 : 1);
+  moveBy(button.closest("[data-key]"), button.dataset.move === "up" ? -1 : 1);
 });
 
 list.addEventListener("keydown", (event) => {
   const row = event.target;
-  if (!row.matches || !row.matches("[data-condition]")) return; // keys on the buttons act as usual
+  if (!row.matches || !row.matches("[data-key]")) return; // keys on the buttons act as usual
   const moves = { ArrowUp: -1, ArrowDown: 1, Home: -Infinity, End: Infinity };
   if (!(event.key in moves) || event.altKey || event.ctrlKey || event.metaKey) return;
   event.preventDefault();
@@ -143,7 +144,7 @@ function endDrag(event) {
 
 list.addEventListener("pointerdown", (event) => {
   if (drag || event.button !== 0) return;
-  const row = event.target.closest("[data-condition]");
+  const row = event.target.closest("[data-key]");
   if (!row) return;
   // on touch screens only the handle drags, so the page can still be scrolled with a finger
   if (event.pointerType === "touch" && !event.target.closest(".rank-handle")) return;
@@ -162,7 +163,7 @@ function clearErrors() {
   for (const row of rows()) {
     row.classList.remove("has-error");
     row.removeAttribute("aria-describedby");
-    showMessage(document.getElementById(`error-${row.dataset.condition}`), "");
+    showMessage(document.getElementById(`error-${row.dataset.key}`), "");
   }
   summaryList.replaceChildren();
   summary.hidden = true;
@@ -179,18 +180,19 @@ function showErrors(detail) {
   clearErrors();
   let first = null;
   for (const row of rows()) {
-    const id = row.dataset.condition;
-    if (!Object.hasOwn(detail, id)) continue;
-    const message = friendly(detail[id]);
+    const key = row.dataset.key;
+    if (!Object.hasOwn(detail, key)) continue;
+    const message = friendly(detail[key]);
     row.classList.add("has-error");
-    row.setAttribute("aria-describedby", `error-${id}`);
-    showMessage(document.getElementById(`error-${id}`), message);
+    row.setAttribute("aria-describedby", `error-${key}`);
+    showMessage(document.getElementById(`error-${key}`), message);
     const li = document.createElement("li");
     li.textContent = `${nameOf(row)}: ${message}`;
     summaryList.append(li);
     first = first || row;
   }
-  const unknown = Object.keys(detail).filter((id) => !rows().some((r) => r.dataset.condition === id));
+  // "ranking": entries that are no robot of this page (the server never echoes them)
+  const unknown = Object.keys(detail).filter((key) => !rows().some((r) => r.dataset.key === key));
   if (unknown.length || !first) {
     const li = document.createElement("li");
     li.textContent = "The ranking did not match the robots on this page. Please reload the page and try again.";
@@ -205,7 +207,7 @@ function showErrors(detail) {
 // only by accident, so the page asks (and the server refuses it unconfirmed: 409
 // ranking_unchanged). The question is an in-page modal dialog: focus stays in it, Escape or
 // "Let me change it" goes back to the list.
-const startOrder = rows().map((r) => r.dataset.condition);
+const startOrder = rows().map((r) => r.dataset.key);
 const dialog = document.getElementById("unchanged-dialog");
 const dialogYes = document.getElementById("unchanged-yes");
 const dialogNo = document.getElementById("unchanged-no");
@@ -213,8 +215,8 @@ const dialogError = document.getElementById("unchanged-error");
 const dialogOrder = document.getElementById("unchanged-order");
 
 let sending = false;
-const order = () => rows().map((r) => r.dataset.condition);
-const unchanged = () => order().every((id, index) => id === startOrder[index]);
+const order = () => rows().map((r) => r.dataset.key);
+const unchanged = () => order().every((key, index) => key === startOrder[index]);
 
 function openDialog() {
   dialogOrder.replaceChildren(...rows().map((row) => {

@@ -52,16 +52,17 @@ COMPLETED = ("pid-plain", "@evil", PROLIFIC_PID)
 
 
 def study_dir(tmp: Path, *, bonus: Mapping[str, Any] | None = None) -> Path:
-    """The shipped studies, the demo with NARS, a 50 ms answer time for Robot A and (unless
+    """The shipped studies, the demo with NARS, a 50 ms answer time for the demo robot and (unless
     ``bonus`` is empty) a bonus rule."""
     folder = tmp / "studies"
     shutil.copytree(Settings().study_dir, folder)
     demo = folder / "demo.yaml"
     text = demo.read_text().replace("pre_study: [demographics]",
                                     "pre_study: [demographics, nars]")
-    text = text.replace("    style: interrupt_explain\n  - id: bayes_pomcp",
-                        f"    style: interrupt_explain\n    min_decision_time_s: {HOLD_S}\n"
-                        "  - id: bayes_pomcp", 1)
+    # on the demo robot: a main-round hold must be the same for every robot (issue 19)
+    robot = '    label: "Demo robot"\n    policy: heuristic\n    style: interrupt_explain\n'
+    text = text.replace(robot, f"{robot}    min_decision_time_s: {HOLD_S}\n", 1)
+    assert f"min_decision_time_s: {HOLD_S}" in text
     rule = BONUS if bonus is None else bonus
     if rule:
         text += "\nbonus:\n" + "".join(f"  {k}: {v}\n" for k, v in rule.items())
@@ -97,8 +98,8 @@ def drive(client: TestClient, slug: str, pid: str, *,
             played += 1
             reply = client.post("/api/v1/me/continue", headers=headers)
         elif kind == "ranking":
-            ids = [c["id"] for c in page["conditions"]]
-            reply = client.post("/api/v1/me/ranking", json={"ranking": ids,
+            keys = [c["key"] for c in page["conditions"]]
+            reply = client.post("/api/v1/me/ranking", json={"ranking": keys,
                                                             "confirm_unchanged": True},
                                 headers=headers)
         else:

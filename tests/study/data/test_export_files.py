@@ -295,7 +295,7 @@ def test_decision_ms_is_the_robot_and_response_ms_what_the_participant_waited(
     for step in read_csv(out / "steps.csv"):
         decision, response = float(step["decision_ms"]), float(step["response_ms"])
         assert response + 0.5 >= decision  # the wait includes the robot's own work
-        if rounds[step["round_id"]]["condition_id"] == "interrupt_explain":
+        if rounds[step["round_id"]]["condition_id"] == "demo_robot":
             assert response >= HOLD_S * 1000 > 5 * decision  # the hold, not the robot
             held += 1
         else:

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from backend.study.decisions.celery_engine import CeleryDecisions
-from backend.study.decisions.engine import DecisionRequest, compute_decision
+from backend.study.decisions.engine import DecisionRequest, compute_decision, grid_for
 from backend.study.definitions import load_studies
 from backend.study.participation.game import initial_world
 from tests.brokers import start_redis, start_worker, stop_worker
@@ -42,7 +42,7 @@ def request(*, slow: bool = False, seed: int = 1) -> DecisionRequest:
                                             "max_time_s": 2.0}}
     rules = asdict(study.round_params())
     return DecisionRequest(settings=settings, map_name="MAP4", rules=rules,
-                           world=tuple(initial_world("MAP4", rules)), human_action=1,
+                           world=tuple(initial_world(grid_for("MAP4"), rules)), human_action=1,
                            policy_state={}, seed=seed)
 
 

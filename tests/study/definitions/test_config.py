@@ -93,8 +93,12 @@ def test_data_collection_study_is_the_papers_1x5_design(studies: dict[str, Study
     for c in study.conditions:
         assert c.policy == ("no_assist" if c.id == "no_assist" else "heuristic")
         assert c.style == (None if c.id == "no_assist" else c.id)
-    assert study.main_round_count == 10 == len(set(study.maps.pool))
-    assert all(MAPS[m].layout.n_rows == 8 for m in study.maps.pool)
+    # the paper's ten published main maps can be looked up, so every participant plays ten
+    # generated 8x8 maps of their own (issue 19)
+    assert study.main_round_count == 10 and study.maps.pool == ()
+    assert study.maps.generate is not None and study.maps.generate.per == "participant"
+    assert (study.maps.generate.n_rows, study.maps.generate.n_cols) == (8, 8)
+    assert all(MAPS[w.map].layout.n_rows == 8 for w in (study.demo, *study.practice) if w)
     assert study.demo is not None and len(study.practice) == 3
     assert study.rules.sensor_limit is None and study.counterbalance == "latin_square"
     assert len({c.label for c in study.conditions}) == 5
@@ -106,7 +110,8 @@ def test_evaluation_study_gives_every_policy_the_same_decision_time(
     assert [c.policy for c in study.conditions] == ["heuristic", "bayes_pomcp",
                                                     "adv_bayes_pomcp"]
     assert study.condition("heuristic").style in ("interrupt_explain", "take_control_explain")
-    assert study.main_round_count == 6 == len(set(study.maps.pool))
+    assert study.main_round_count == 6
+    assert study.maps.generate is not None and study.maps.generate.per == "participant"
     assert study.rules.sensor_limit == 5
     times = {c.min_decision_time_s for c in study.conditions}
     assert len(times) == 1 and None not in times
@@ -155,7 +160,7 @@ def test_content_hash_survives_a_round_trip_through_json() -> None:
     lambda d: d["rules"].update(max_steps=51),
     lambda d: d["conditions"][1]["planner"].update(n_sims=101),
     lambda d: d["maps"].update(pool=["SMALL4", "SMALL3"]),
-    lambda d: d["conditions"][0].update(min_decision_time_s=1.0),
+    lambda d: [c.update(min_decision_time_s=1.0) for c in d["conditions"]],
 ])
 def test_content_hash_changes_when_a_field_changes(change: Callable[[dict[str, Any]], None]
                                                    ) -> None:

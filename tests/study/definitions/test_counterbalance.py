@@ -14,6 +14,7 @@ from backend.study.definitions.counterbalance import (
     condition_orders,
     order_for,
 )
+from backend.study.definitions.sections import GeneratedMapsConfig
 from backend.study.definitions.study import map_order
 from backend.study.errors import ConfigError
 
@@ -108,9 +109,15 @@ def test_unknown_scheme_is_refused() -> None:
 
 
 # --- maps ------------------------------------------------------------------------------------
+PAPER_MAIN_MAPS = tuple(f"MAP{i}" for i in range(4, 14))
+
+
 @pytest.fixture(scope="module")
 def data_collection() -> StudyConfig:
-    return load_study(STUDY_CONFIG_DIR / "data_collection.yaml")
+    """The data-collection study on the paper's written pool of ten maps (the shipped file
+    generates its maps instead; the pool logic is what these tests are about)."""
+    shipped = load_study(STUDY_CONFIG_DIR / "data_collection.yaml")
+    return with_maps(shipped, pool=PAPER_MAIN_MAPS, generate=None, assignment="random")
 
 
 def with_maps(config: StudyConfig, **changes: object) -> StudyConfig:
@@ -152,3 +159,21 @@ def test_a_short_pool_repeats_only_with_allow_reuse(data_collection: StudyConfig
     with pytest.raises(ConfigError, match="allow_reuse"):
         map_order(with_maps(data_collection, pool=short, allow_reuse=False), random.Random(0))
 
+
+
+def test_maps_generated_per_participant_are_named_after_them(
+        data_collection: StudyConfig) -> None:
+    shipped = load_study(STUDY_CONFIG_DIR / "data_collection.yaml")
+    order = map_order(shipped, random.Random(0), owner="0123456789abcdef")
+    assert order == [f"01234567-{k}" for k in range(1, 11)]
+
+
+def test_a_generated_study_pool_is_assigned_like_a_written_one(
+        data_collection: StudyConfig) -> None:
+    generate = GeneratedMapsConfig(per="study", pool_size=12)
+    config = with_maps(data_collection, pool=(), generate=generate, assignment="random")
+    orders = [map_order(config, random.Random(seed)) for seed in range(5)]
+    for order in orders:
+        assert len(order) == 10 == len(set(order))
+        assert set(order) <= {f"gen-{k}" for k in range(1, 13)}
+    assert len({tuple(o) for o in orders}) > 1

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +17,7 @@ from backend.study.definitions.instruments import (
     SingleChoiceItem,
     load_instruments,
     parse_instrument,
+    ranking_keys,
     validate_answers,
     validate_ranking,
 )
@@ -243,31 +245,53 @@ def test_numbers_given_as_text_or_integral_floats_are_accepted() -> None:
 
 # --- ranking ---------------------------------------------------------------------------------
 CONDITIONS = ["heuristic", "bayes_pomcp", "adv_bayes_pomcp"]
+KEYS = ranking_keys("a-participants-public-id", CONDITIONS)
+KEY = {condition: key for key, condition in KEYS.items()}
 
 
-def test_a_complete_ranking_is_returned_best_first() -> None:
+def test_ranking_keys_are_opaque_and_the_participants_own() -> None:
+    assert list(KEYS.values()) == CONDITIONS  # in the start order
+    assert all(re.fullmatch(r"r[0-9a-f]{16}", key) for key in KEYS)
+    assert ranking_keys("a-participants-public-id", CONDITIONS) == KEYS  # every worker agrees
+    other = ranking_keys("another-public-id", CONDITIONS)
+    assert not set(other) & set(KEYS)
+    # a key stands for a start position, so it says nothing of the condition there
+    assert list(ranking_keys("a-participants-public-id", CONDITIONS[::-1])) == list(KEYS)
+
+
+def test_a_complete_ranking_is_returned_best_first_as_condition_ids() -> None:
     ranking = ["bayes_pomcp", "heuristic", "adv_bayes_pomcp"]
-    assert validate_ranking(ranking, CONDITIONS) == ranking
+    assert validate_ranking([KEY[c] for c in ranking], KEYS) == ranking
 
 
 @pytest.mark.parametrize(("ranking", "detail"), [
     (["bayes_pomcp", "bayes_pomcp", "heuristic"],
      {"bayes_pomcp": "ranked more than once", "adv_bayes_pomcp": "not ranked"}),
     (["bayes_pomcp", "heuristic"], {"adv_bayes_pomcp": "not ranked"}),
-    (["bayes_pomcp", "heuristic", "adv_bayes_pomcp", "pomcp"],
-     {"pomcp": "not a condition"}),
     ([], {c: "not ranked" for c in CONDITIONS}),
 ])
-def test_incomplete_or_tied_rankings_are_refused(ranking: list[str],
-                                                 detail: dict[str, str]) -> None:
+def test_incomplete_or_tied_rankings_are_refused_by_key(ranking: list[str],
+                                                        detail: dict[str, str]) -> None:
     with pytest.raises(AnswersInvalid) as info:
-        validate_ranking(ranking, CONDITIONS)
-    assert set(info.value.detail) == set(detail)
-    for key, fragment in detail.items():
-        assert fragment in info.value.detail[key]
+        validate_ranking([KEY[c] for c in ranking], KEYS)
+    assert set(info.value.detail) == {KEY[c] for c in detail}
+    for condition, fragment in detail.items():
+        assert fragment in info.value.detail[KEY[condition]]
+    assert not set(CONDITIONS) & set(str(info.value).split())
+
+
+def test_unknown_entries_and_condition_ids_are_refused_without_being_echoed() -> None:
+    for guess in (CONDITIONS, [KEY["heuristic"], KEY["bayes_pomcp"], "adv_bayes_pomcp"],
+                  [*KEYS, "pomcp"]):
+        with pytest.raises(AnswersInvalid) as info:
+            validate_ranking(guess, KEYS)
+        detail = info.value.detail
+        assert "not a robot on this page" in detail["ranking"]
+        assert set(detail) <= {*KEYS, "ranking"}
+        assert not any(c in f"{info.value} {detail}" for c in [*CONDITIONS, "pomcp"])
 
 
 def test_a_ranking_must_be_a_list() -> None:
     with pytest.raises(AnswersInvalid) as info:
-        validate_ranking("bayes_pomcp", CONDITIONS)
+        validate_ranking(KEY["bayes_pomcp"], KEYS)
     assert "ranking" in info.value.detail

@@ -55,7 +55,7 @@ def test_the_flags_reach_the_rounds_params(interruption: bool, detection: bool) 
     assert config.content_hash != parse(DEMO_TEXT).content_hash  # a different study
     # what flow.start_round stores, read back as the trial service and the replay read it
     rules = asdict(config.round_params())
-    round_ = Round(map_name="SMALL1", rules=rules, world=initial_world("SMALL1", rules))
+    round_ = Round(map_name="SMALL1", rules=rules, world=initial_world(grid_for("SMALL1"), rules))
     assert game_for(round_).params == config.round_params()
 
 
@@ -79,7 +79,8 @@ def test_an_unknown_rule_suggests_the_flag() -> None:
 def test_a_round_stored_before_the_flags_replays_without_them() -> None:
     assert round_params(OLD_RULES) == RoundParams(**OLD_RULES, **LEGACY_RULES)
     assert not any(LEGACY_RULES.values())
-    round_ = Round(map_name="SMALL1", rules=OLD_RULES, world=initial_world("SMALL1", OLD_RULES))
+    round_ = Round(map_name="SMALL1", rules=OLD_RULES,
+                   world=initial_world(grid_for("SMALL1"), OLD_RULES))
     game = game_for(round_)
     assert not game.params.cede_after_interruption and not game.params.cede_after_detection
     # its log may hold two interruptions in a row: they replay as logged

@@ -13,6 +13,7 @@ from backend.db.models import Round
 from backend.domain import Direction, Game, HumanAction, RobotAction, resolve_turn
 from backend.domain.rules import WorldState
 from backend.domain.views import human_view, informative_actions, sensor_known_reason
+from backend.study.decisions.engine import grid_for
 from backend.study.errors import InvalidRequest
 from backend.study.participation import game as server_game
 from tests.gridmaker import make_grid
@@ -102,7 +103,7 @@ def _round(map_name: str = "SMALL3", **rules: Any) -> Round:
     rules = {"max_steps": 50, "sensor_limit": 3, **rules}
     return Round(id=1, participant_id=1, kind="main", status="playing", last_seq=0, turns=0,
                  map_name=map_name, rules=rules, seed=7, policy_settings={"policy": "no_assist"},
-                 policy_state={}, world=server_game.initial_world(map_name, rules))
+                 policy_state={}, world=server_game.initial_world(grid_for(map_name), rules))
 
 
 def test_begin_turn_refuses_a_pointless_check_and_changes_nothing() -> None:
