@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -21,6 +21,15 @@ class Settings(BaseSettings):
     database_url: str = f"sqlite:///{ROOT / 'data' / 'study.db'}"
     study_dir: Path = ROOT / "study_config"
     default_study: str = "demo"
+    # unpublished map files outside the repository; backend.map_library reads the same
+    # variable itself (map loading also runs where no Settings exist: workers, the CLI)
+    maps_dir: Path | None = None
+
+    @field_validator("maps_dir", mode="before")
+    @classmethod
+    def _empty_is_none(cls, value: object) -> object:
+        # `STUDY_MAPS_DIR=` (as in .env.example) means no private folder, not the current one
+        return None if isinstance(value, str) and not value.strip() else value
     # planner decisions run in this many worker processes (0: in a thread of this process,
     # which tests use to stay fast; production keeps >= 1 so searches never share the GIL
     # with request handling)
