@@ -23,13 +23,13 @@ from sqlalchemy.orm import Session
 
 from backend.api.app import create_app
 from backend.db.models import MapSecret, Participant, Round
-from backend.domain.fingerprint import visible_keys
 from backend.domain.generator import generate_map_set
 from backend.domain.grid import GridMap, Layout, cells_of, mask_of
 from backend.domain.mapfile import format_map_text
 from backend.map_library import MAPS_DIR, load_maps, save_map
 from backend.settings import Settings
 from backend.study.definitions import load_study
+from backend.study.definitions.map_checks import published_keys
 from backend.study.definitions.sections import GeneratedMapsConfig
 from backend.study.definitions.study import study_warnings
 from backend.study.participation.maps import regenerate
@@ -40,11 +40,8 @@ from tests.dbs import BACKENDS, database_url
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def published_keys() -> set[Any]:
-    keys: set[Any] = set()
-    for grid in load_maps(MAPS_DIR).values():
-        keys |= visible_keys(grid)
-    return keys
+def published() -> set[Any]:
+    return published_keys(load_maps(MAPS_DIR).values())
 
 
 def board_key(board: dict[str, Any]) -> Any:
@@ -93,12 +90,12 @@ def test_no_main_round_board_of_a_shipped_study_matches_a_published_map(
     studies = tmp_path / "studies"
     studies.mkdir()
     fast_copy("evaluation", studies)
-    published = published_keys()
+    public = published()
     with make_client(db_url, studies) as client:
         boards = [board for _ in range(2)
                   for board in main_boards(walk(client, "evaluation")[2])]
     assert len(boards) == 6
-    matched = [b["round_id"] for b in boards if board_key(b) in published]
+    matched = [b["round_id"] for b in boards if board_key(b) in public]
     assert matched == [], "main-round boards that a participant can look up in maps/"
     # every participant's maps are their own
     assert len({board_key(b) for b in boards}) == 6
@@ -162,7 +159,7 @@ def test_a_per_study_pool_is_the_same_for_everyone_and_secret_per_study(
         first = {board_key(b) for b in main_boards(walk(client, "evaluation")[2])}
         second = {board_key(b) for b in main_boards(walk(client, "evaluation")[2])}
     assert len(first) == 3 and first == second
-    assert not first & published_keys()
+    assert not first & published()
     # another database (another deployment) has another secret, so other maps
     other = tmp_path / "other"
     other.mkdir()

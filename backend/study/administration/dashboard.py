@@ -16,11 +16,10 @@ from datetime import UTC, datetime, timedelta
 from sqlalchemy.orm import Session
 
 from backend.db import admin_repo, dashboard_queries
-from backend.map_library import MAPS_DIR, load_maps, study_maps
 from backend.study.administration.dashboard_phases import IN_STUDY, PhaseSummary, phase_summary
 from backend.study.definitions import StudyConfig
 from backend.study.definitions.counterbalance import condition_orders
-from backend.study.definitions.map_checks import public_map_warnings, published_keys
+from backend.study.definitions.map_checks import published_map_warnings
 from backend.study.definitions.sections import ConditionConfig
 from backend.study.participation.recruitment import Recruitment, recruitment
 
@@ -297,6 +296,5 @@ def study_summary(session: Session, config: StudyConfig,
         phases=phase_summary(session, config), bot_results=bot_results(session, config),
         link=LinkSpec(platform=r.platform, params=r.params, id_param=r.participant_id_param),
         exclusion_frees_place=config.exclusion.frees_place,
-        map_warnings=tuple(public_map_warnings(
-            config.slug, config.maps, recruiting=switches.is_open and not switches.is_pilot,
-            library=study_maps().maps, published=published_keys(load_maps(MAPS_DIR).values()))))
+        map_warnings=tuple(published_map_warnings(
+            config.slug, config.maps, recruiting=switches.is_open and not switches.is_pilot)))

@@ -10,6 +10,7 @@ from backend.domain.errors import DomainError
 from backend.domain.fingerprint import VisibleKey, visible_key, visible_keys
 from backend.domain.generator import generate_map
 from backend.domain.grid import GridMap
+from backend.map_library import MAPS_DIR, load_maps, study_maps
 from backend.study.definitions.files import Problem
 from backend.study.definitions.sections import MapsConfig
 
@@ -61,3 +62,12 @@ def public_map_warnings(slug: str, maps: MapsConfig, *, recruiting: bool,
             "public map files and read the slippery cells from them. Use maps.generate, or "
             "maps in a private folder (STUDY_MAPS_DIR); see docs/study-server.md, \"Keeping "
             "maps secret\". maps.allow_public_maps: true silences this (e.g. for a demo)."]
+
+
+def published_map_warnings(slug: str, maps: MapsConfig, *, recruiting: bool) -> list[str]:
+    """``public_map_warnings`` against the map library as it is on disk now (the shipped maps
+    and the private folder)."""
+    if not recruiting or maps.allow_public_maps or maps.generate is not None:
+        return []  # nothing to look up: skip reading the map files
+    return public_map_warnings(slug, maps, recruiting=recruiting, library=study_maps().maps,
+                               published=published_keys(load_maps(MAPS_DIR).values()))

@@ -18,7 +18,6 @@ from typing import Self
 from pydantic import Field, ValidationInfo, model_validator
 
 from backend.domain.rules import RoundParams
-from backend.map_library import MAPS_DIR, load_maps, study_maps
 from backend.study.definitions.answer_time import equal_hold_problems, search_bound_problems
 from backend.study.definitions.bonus import BonusConfig
 from backend.study.definitions.checks import (
@@ -36,11 +35,7 @@ from backend.study.definitions.device import DeviceConfig
 from backend.study.definitions.files import FieldPath, Problem, repeats, rules_error, suggest
 from backend.study.definitions.instruments import Instrument
 from backend.study.definitions.interludes import DebriefConfig, TransitionsConfig
-from backend.study.definitions.map_checks import (
-    generated_problems,
-    public_map_warnings,
-    published_keys,
-)
+from backend.study.definitions.map_checks import generated_problems, published_map_warnings
 from backend.study.definitions.sections import (
     CapacityConfig,
     CompletionConfig,
@@ -227,12 +222,9 @@ def _answer_time_problems(study: StudyConfig) -> list[Problem]:
 
 def study_warnings(study: StudyConfig) -> list[str]:
     """What ``validate-config`` and start-up point out without refusing the file."""
-    library = study_maps()
-    published = published_keys(load_maps(MAPS_DIR).values())
     return [*attention_warnings(study.estimated_minutes, study.attention_checks),
-            *public_map_warnings(study.slug, study.maps, library=library.maps,
-                                 published=published,
-                                 recruiting=study.open and not study.pilot)]
+            *published_map_warnings(study.slug, study.maps,
+                                    recruiting=study.open and not study.pilot)]
 
 
 def _check_problems(study: StudyConfig, instruments: Collection[str] | None,
