@@ -39,10 +39,12 @@ from map_difficulty import long_path_maps  # bench/ is on sys.path when run as a
 
 from backend.domain import RobotAction, RoundParams, generate_map_set
 from backend.domain.grid import GridMap
+from backend.domain.rules import Game
 from backend.episodes import RoundResult, play_round
 from backend.humans import BetaSpec, StaticHuman
 from backend.map_library import load_maps
 from backend.planning.pomcp import PlannerConfig
+from backend.planning.team_model import off_robot_path
 from backend.policies.base import RobotPolicy
 from backend.policies.heuristic import HeuristicPolicy
 from backend.policies.planner import (
@@ -118,13 +120,17 @@ class Line:
     interventions_per_turn: float
     max_repeat: int
     reward: float
+    falls_per_round: float = 0.0
+    steering_share: float = 0.0  # answers equal to the steering rule's, where one could act
 
     def __str__(self) -> str:
         return (f"planner={self.planner} map={self.map_name} episodes={self.episodes} "
                 f"goal_rate={self.goal_rate:.3f} "
                 f"interventions_per_turn={self.interventions_per_turn:.3f} "
                 f"max_repeat_interventions={self.max_repeat} "
-                f"mean_team_reward={self.reward:.2f}")
+                f"mean_team_reward={self.reward:.2f} "
+                f"falls_per_round={self.falls_per_round:.2f} "
+                f"steering_share={self.steering_share:.3f}")
 
 
 @dataclass(frozen=True)
@@ -140,6 +146,21 @@ class Job:
     min_true_path: int = 0
 
 
+def steering_answers(result: RoundResult, game: Game) -> tuple[int, int]:
+    """(answers equal to the steering rule's, turns on which the robot could intervene): the
+    rule takes control when the move leaves the robot's shortest path, else lets it through."""
+    same = total = 0
+    for record in result.steps:
+        outcome = record.outcome
+        if not game.can_intervene(outcome.before) or outcome.human_action.is_detect:
+            continue
+        total += 1
+        steers = off_robot_path(game, outcome.before, int(outcome.human_action))
+        chosen = outcome.robot_action
+        same += chosen.kind is RobotAction.TAKE_CONTROL.kind if steers else not chosen.intervenes
+    return same, total
+
+
 def measure(job: Job) -> Line:
     name, map_name, episodes, sims = job.planner, job.map_name, job.episodes, job.sims
     maps = map_set(job.map_set, job.map_seed, job.min_true_path)
@@ -153,11 +174,15 @@ def measure(job: Job) -> Line:
         rng = random.Random(seed * 1009 + map_index)
         results.append(play_round(grid, user, build(name, grid, sims), RoundParams(), rng))
     turns = sum(len(r.steps) for r in results)
+    game = Game(grid, RoundParams())
+    steering = [steering_answers(r, game) for r in results]
     return Line(name, map_name, episodes,
                 goal_rate=sum(r.reached_goal for r in results) / episodes,
                 interventions_per_turn=sum(r.interventions for r in results) / turns,
                 max_repeat=max(max_repeat_interventions(r) for r in results),
-                reward=statistics.fmean(r.score for r in results))
+                reward=statistics.fmean(r.score for r in results),
+                falls_per_round=statistics.fmean(r.falls for r in results),
+                steering_share=sum(s for s, _ in steering) / max(1, sum(t for _, t in steering)))
 
 
 def targets(lines: Sequence[Line]) -> list[str]:

@@ -11,7 +11,7 @@ from backend.domain.actions import (
     classify_response,
 )
 from backend.domain.errors import DomainError, IllegalActionError, MapError
-from backend.domain.explanations import Reason, RobotMessage
+from backend.domain.explanations import OwnMove, Reason, RobotMessage
 from backend.domain.generator import generate_map, generate_map_set
 from backend.domain.grid import Direction, GridMap, Layout, cells_of, mask_of
 from backend.domain.mapfile import check_reachable, format_map_text, parse_map_text
@@ -34,6 +34,7 @@ __all__ = [
     "InterventionKind",
     "Layout",
     "MapError",
+    "OwnMove",
     "Reason",
     "RewardParts",
     "RobotAction",

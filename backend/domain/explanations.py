@@ -1,7 +1,12 @@
 """What the robot tells the participant: the wording of every robot response.
 
-Explanations give one reason, derived from the robot's own knowledge and the human's proposed
-move. The server and the browser show these texts unchanged, so wording lives here only.
+An explanation gives the reason, on the robot's own knowledge, against the human's proposed move
+(a hole, a cell the robot believes slippery, a shorter way on its map, or simply another move).
+A take-control explanation may add a sentence about the robot's own move, so that the text
+never contradicts the move made: when the robot sees no safe way to the goal it says so (and
+says when its move takes the team onto ice it believes slippery), and when the participant's
+board shows cracks on the cell it moves onto it says it thinks that move safe. The server and
+the browser show these texts unchanged, so wording lives here only.
 """
 
 from __future__ import annotations
@@ -15,10 +20,24 @@ from backend.domain.paths import UNREACHABLE, DistanceOracle
 
 
 class Reason(StrEnum):
+    """Why the human's proposed move is a bad idea, by the robot's knowledge."""
+
     HOLE = "hole"
     SLIPPERY = "slippery"
-    LONGER_PATH = "longer_path"
+    LONGER_PATH = "longer_path"  # only when the robot's map has a strictly shorter safe way
     OTHER = "other"
+
+
+class OwnMove(StrEnum):
+    """What a take-control explanation adds about the robot's own move."""
+
+    # the robot sees no safe way to the goal and its move enters a cell it believes slippery
+    CROSSING = "crossing"
+    # the robot sees no safe way to the goal; this move is onto ice it believes safe
+    NO_SAFE_WAY = "no_safe_way"
+    # the participant's board shows cracks on the cell the robot moves onto, which the robot
+    # believes safe
+    THINKS_SAFE = "thinks_safe"
 
 
 _WHERE = {
@@ -35,16 +54,34 @@ _EXPLANATION = {
     Reason.OTHER: "I think another move is better for the team here.",
 }
 
+_NO_SAFE_WAY = "I can't see a safe way to the goal, so I'm taking the least risky way I can see"
+_OWN_MOVE = {
+    OwnMove.CROSSING: _NO_SAFE_WAY + (", even though moving {dir} takes us onto ice I think"
+                                      " is slippery."),
+    OwnMove.NO_SAFE_WAY: _NO_SAFE_WAY + ".",
+    OwnMove.THINKS_SAFE: "I think moving {dir} is safe.",
+}
+# with no safe way to the goal, "a shorter way" would be untrue and "another move is better"
+# says less than the sentence about the robot's own way
+_SAID_BY_OWN_MOVE = {Reason.LONGER_PATH, Reason.OTHER}
+
 
 @dataclass(frozen=True)
 class RobotMessage:
     """What the participant is told after a turn. ``explanation`` is None when the condition
-    gives no explanation (or the robot did not intervene)."""
+    gives no explanation (or the robot did not intervene); ``own_move`` is what a take-control
+    explanation says about the robot's own move (None: nothing)."""
 
     kind: InterventionKind
     text: str
     reason: Reason | None = None
     explanation: str | None = None
+    own_move: OwnMove | None = None
+
+    @property
+    def said_risky(self) -> bool:
+        """Whether the participant was told the robot's move goes onto ice it thinks slippery."""
+        return self.explanation is not None and self.own_move is OwnMove.CROSSING
 
 
 def intervention_reason(
@@ -54,7 +91,9 @@ def intervention_reason(
     pos: int,
     action: HumanAction,
 ) -> Reason:
-    """Why, by the robot's own knowledge, the proposed move is a bad idea."""
+    """Why, by the robot's own knowledge, the proposed move is a bad idea. "A shorter way"
+    only when the robot's map (holes and the cells it believes slippery avoided) has a way
+    from here that is strictly shorter than any through the proposed cell."""
     if action.is_detect:
         return Reason.OTHER
     target = layout.step_table[pos][action.direction]
@@ -65,9 +104,32 @@ def intervention_reason(
     if robot_believed >> target & 1:
         return Reason.SLIPPERY
     dist = oracle.distances(layout.holes | robot_believed)
-    if dist[target] >= UNREACHABLE or dist[target] >= dist[pos]:
+    if dist[pos] < UNREACHABLE and dist[target] >= dist[pos]:
         return Reason.LONGER_PATH
     return Reason.OTHER
+
+
+def own_move_note(
+    layout: Layout,
+    oracle: DistanceOracle,
+    robot_believed: int,
+    pos: int,
+    direction: Direction,
+    shown_cracked: int,
+) -> OwnMove | None:
+    """What a take-control explanation says about the robot's move ``direction`` from ``pos``.
+    ``shown_cracked`` are the cells the participant's board shows as looking slippery (their
+    own perception, not yet known either way)."""
+    target = layout.step_table[pos][direction]
+    if target < 0:
+        return None
+    if robot_believed >> target & 1:
+        return OwnMove.CROSSING
+    if oracle.distances(layout.holes | robot_believed)[pos] >= UNREACHABLE:
+        return OwnMove.NO_SAFE_WAY
+    if shown_cracked >> target & 1:
+        return OwnMove.THINKS_SAFE
+    return None
 
 
 def robot_message(
@@ -75,23 +137,38 @@ def robot_message(
     effective: RobotAction,
     robot_direction: Direction | None,
     reason: Reason | None,
+    own_move: OwnMove | None = None,
 ) -> RobotMessage:
-    """The message for one robot response (before any fall or goal notice is added)."""
+    """The message for one robot response (before any fall or goal notice is added).
+    ``own_move`` is used only for a take-control."""
     kind = effective.kind
     if kind is InterventionKind.NONE:
         return RobotMessage(kind=kind, text=_plain(action))
+    if kind is not InterventionKind.TAKE_CONTROL or robot_direction is None:
+        own_move = None
     explanation = None
-    if effective.explains and reason is not None:
-        explanation = _EXPLANATION[reason].format(
-            dir=action.direction.label, where=_WHERE[action.direction]
-        )
+    if effective.explains and (reason is not None or own_move is not None):
+        explanation = _explanation(action, reason, robot_direction, own_move)
     if kind is InterventionKind.INTERRUPT:
         text = (f"The robot stopped your move {action.direction.label}. "
                 "You stay where you are: choose your next action.")
     else:
         moved = robot_direction.label if robot_direction is not None else "elsewhere"
         text = f"The robot took control and moved {moved} instead of {action.direction.label}."
-    return RobotMessage(kind=kind, text=text, reason=reason, explanation=explanation)
+    return RobotMessage(kind=kind, text=text, reason=reason, explanation=explanation,
+                        own_move=own_move)
+
+
+def _explanation(action: HumanAction, reason: Reason | None,
+                 robot_direction: Direction | None, own_move: OwnMove | None) -> str:
+    parts: list[str] = []
+    cut_off = own_move in (OwnMove.CROSSING, OwnMove.NO_SAFE_WAY)
+    if reason is not None and not (cut_off and reason in _SAID_BY_OWN_MOVE):
+        parts.append(_EXPLANATION[reason].format(dir=action.direction.label,
+                                                 where=_WHERE[action.direction]))
+    if own_move is not None and robot_direction is not None:
+        parts.append(_OWN_MOVE[own_move].format(dir=robot_direction.label))
+    return " ".join(parts)
 
 
 def _plain(action: HumanAction) -> str:
@@ -126,10 +203,20 @@ _SENSOR_TITLE = "Sensor result"
 _FALL_TITLE = "A fall: back to the start"
 
 
-def fall_notice(fall: Fall, *, back_to_start: bool) -> str:
-    """The fall, and (when the title does not already say so) that the team starts over."""
-    what = ("The robot fell into a hole." if fall is Fall.HOLE
-            else "The ice was slippery: the robot slipped into the water.")
+def fall_notice(fall: Fall, *, back_to_start: bool, robot_moved: bool = False,
+                risked: bool = False) -> str:
+    """The fall, and (when the title does not already say so) that the team starts over.
+    ``robot_moved``: the robot's own take-control move fell, so the sentence names the ice
+    the robot moved onto (not the cell an explanation may have called slippery); ``risked``:
+    its explanation said that move goes onto ice it thinks slippery."""
+    if fall is Fall.HOLE:
+        what = "The robot fell into a hole."
+    elif risked:
+        what = "The ice the robot risked was slippery: it slipped into the water."
+    elif robot_moved:
+        what = "The ice the robot moved onto was slippery: it slipped into the water."
+    else:
+        what = "The ice was slippery: the robot slipped into the water."
     return f"{what} Back to the start." if back_to_start else what
 
 
@@ -153,9 +240,12 @@ def turn_notice(
     detected_slippery: bool | None,
     reached_goal: bool,
     round_over: bool,
+    risked: bool = False,
 ) -> TurnNotice:
     """The title and outcome of one turn's message. ``kind`` is the robot's effective answer;
-    a turn with no title of its own takes the fall's or the goal's as its title."""
+    a turn with no title of its own takes the fall's or the goal's as its title. ``risked``:
+    the explanation said the robot's take-control move goes onto ice it thinks slippery
+    (``RobotMessage.said_risky``)."""
     title: str | None
     outcomes: list[str] = []
     if action.is_detect:
@@ -168,7 +258,9 @@ def turn_notice(
         fall_is_title = title is None
         if fall_is_title:
             title = _FALL_TITLE
-        outcomes.insert(0, fall_notice(fall, back_to_start=not fall_is_title))
+        robot_moved = kind is InterventionKind.TAKE_CONTROL and not action.is_detect
+        outcomes.insert(0, fall_notice(fall, back_to_start=not fall_is_title,
+                                       robot_moved=robot_moved, risked=risked and robot_moved))
     if reached_goal:
         if title is None:
             title = goal_notice()

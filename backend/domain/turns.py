@@ -12,9 +12,11 @@ from backend.domain.actions import (
     classify_response,
 )
 from backend.domain.explanations import (
+    OwnMove,
     Reason,
     RobotMessage,
     intervention_reason,
+    own_move_note,
     robot_message,
 )
 from backend.domain.grid import Direction
@@ -58,9 +60,15 @@ def resolve_turn(game: Game, s: WorldState, human: int, robot: int) -> TurnOutco
     # reason and message follow the effective answer: an intervention the rules overrode
     # (a detection, or right after an interruption or a detection) reads as a plain move
     reason: Reason | None = None
+    own_move: OwnMove | None = None
     if effective.intervenes:
-        reason = intervention_reason(game.layout, game.oracle, game.robot_believed(s),
-                                     s.pos, action)
+        believed = game.robot_believed(s)
+        reason = intervention_reason(game.layout, game.oracle, believed, s.pos, action)
+        if direction is not None:
+            # cracks the participant's board shows where nothing is known yet
+            shown_cracked = game.human_believed(s) & ~s.revealed
+            own_move = own_move_note(game.layout, game.oracle, believed, s.pos, direction,
+                                     shown_cracked)
     if action.is_detect:
         target = game.layout.step_table[s.pos][action.direction]
     elif effective.kind is InterventionKind.INTERRUPT:
@@ -84,7 +92,7 @@ def resolve_turn(game: Game, s: WorldState, human: int, robot: int) -> TurnOutco
         newly_revealed=after.revealed & ~s.revealed,
         human_newly_seen=after.human_seen & ~s.human_seen,
         robot_newly_seen=after.robot_seen & ~s.robot_seen,
-        message=robot_message(action, effective, direction, reason),
+        message=robot_message(action, effective, direction, reason, own_move),
         before=s,
         after=after,
     )

@@ -9,9 +9,10 @@ from backend.humans.compliance import BetaSpec, Compliance
 from backend.humans.dynamic import DynamicHuman, DynamicRules
 from backend.humans.planner import KnowledgePlanner
 from backend.humans.population import HumanFactory, parse_human, parse_population
-from backend.humans.static import StaticHuman
+from backend.humans.static import TYPED_PRESETS, StaticHuman
 
 __all__ = [
+    "TYPED_PRESETS",
     "BetaSpec",
     "Compliance",
     "DynamicHuman",

@@ -6,6 +6,14 @@ first) and returns ``(action, info)``; ``update(action, observation)`` moves the
 observed history and keeps that subtree (tree reuse), reinvigorating the belief when too few
 particles reached it.
 
+Domain knowledge enters as a prior the search can overrule (Silver & Veness' "preferred
+actions"): a model may name ``preferred_actions(state)``; when a node is expanded each of them
+starts with ``preferred_visits`` pretend visits at ``preferred_value`` (None: the new node's
+own leaf estimate, i.e. the value of the default policy the preference stands for). The
+pretend visits weigh less and less as real ones accumulate, so more search moves the answer
+toward the search's own estimate. ``final="visits"`` answers with the most visited root
+action (the robust choice when values rest on few samples), ``"value"`` with the best valued.
+
 Opt-in against starving an action when returns spread far wider than one step's rewards
 (Tiger): ``exploration_scale="range"`` scales UCB's constant by the spread of returns seen at
 each node; ``backup="bellman"`` values an action by its mean reward plus its children's
@@ -39,6 +47,7 @@ class PlanningError(Exception):
 
 ExplorationScale = Literal["fixed", "range"]
 Backup = Literal["mean", "bellman"]
+Final = Literal["value", "visits"]
 
 
 @dataclass(frozen=True)
@@ -61,8 +70,11 @@ class PlannerConfig:
     min_particles: int = 20  # below this after update(), the belief is reinvigorated
     reinvigoration_tries: int = 2000
     root_min_visits: int = 0  # every root action is tried this often before UCB takes over
-    default_margin: float = 0.0  # keep the default action unless another beats it by this
-    default_z: float = 0.0  # ... and by this many standard errors of the two values' difference
+    # the model's preferred actions start with this many pretend visits at preferred_value
+    # (None: the expanded node's leaf estimate); 0: no prior
+    preferred_visits: int = 0
+    preferred_value: float | None = None
+    final: Final = "value"  # the answer: the best valued root action, or the most visited
 
     def __post_init__(self) -> None:
         if self.n_sims < 1 and self.max_time_s is None:
@@ -79,7 +91,7 @@ class PlannerConfig:
         if not self.exploration >= 0:  # also refuses NaN
             raise PlanningError("exploration must not be negative")
         for name, allowed in (("exploration_scale", ("fixed", "range")),
-                              ("backup", ("mean", "bellman"))):
+                              ("backup", ("mean", "bellman")), ("final", ("value", "visits"))):
             if getattr(self, name) not in allowed:
                 raise PlanningError(f"{name} must be '{allowed[0]}' or '{allowed[1]}', "
                                     f"not {getattr(self, name)!r}")
@@ -87,8 +99,10 @@ class PlannerConfig:
             raise PlanningError("particle limits must be positive")
         if self.reinvigoration_tries < 0 or self.root_min_visits < 0:
             raise PlanningError("reinvigoration_tries and root_min_visits must not be negative")
-        if not (self.default_margin >= 0 and self.default_z >= 0):  # also refuses NaN
-            raise PlanningError("default_margin and default_z must not be negative")
+        if self.preferred_visits < 0:
+            raise PlanningError("preferred_visits must not be negative")
+        if self.preferred_value is not None and not math.isfinite(self.preferred_value):
+            raise PlanningError("preferred_value must be a finite number (or None)")
 
     @property
     def depth_limit(self) -> int:
@@ -173,12 +187,18 @@ class POMCP(Generic[S, A, Obs]):
         self._depth_limit = config.depth_limit
         self._c = config.exploration  # one attribute lookup less in _ucb
         self._rollout = model.rollout if isinstance(model, RolloutModel) else None
+        self._preferred = self._preference(model)
         self._deepest = 0
 
     def set_model(self, model: GenerativeModel[S, A, Obs]) -> None:
         """Swap the model (e.g. the robot learnt something about the map); the tree stays."""
         self.model = model
         self._rollout = model.rollout if isinstance(model, RolloutModel) else None
+        self._preferred = self._preference(model)
+
+    def _preference(self, model: GenerativeModel[S, A, Obs]) -> Any:
+        pick = getattr(model, "preferred_actions", None)
+        return pick if callable(pick) and self.config.preferred_visits > 0 else None
 
     # --- search --------------------------------------------------------------------------
     def plan(self, rng: random.Random | None = None) -> tuple[A, SearchInfo]:
@@ -191,7 +211,6 @@ class POMCP(Generic[S, A, Obs]):
         deadline = started + cfg.max_time_s if cfg.max_time_s is not None else math.inf
         budget = cfg.n_sims if cfg.n_sims >= 1 else math.inf
         particles = root.particles
-        default = self._default(particles[0])
         self._deepest = 0
         sims = 0
         # The tree holds no reference cycles, so reference counting frees it; pausing the
@@ -211,7 +230,7 @@ class POMCP(Generic[S, A, Obs]):
                 gc.enable()
         elapsed = time.perf_counter() - started
         assert root.actions is not None
-        action = self._greedy(root, default)
+        action = self._answer(root)
         info = SearchInfo(
             n_sims=sims,
             elapsed_s=elapsed,
@@ -233,7 +252,10 @@ class POMCP(Generic[S, A, Obs]):
         if node.actions is None:  # a new leaf: expand it, estimate its value by a rollout
             node.actions = {a: ActionNode() for a in model.actions(state)}
             node.n += 1
-            return self._estimate(state, depth, rng)
+            value = self._estimate(state, depth, rng)
+            if self._preferred is not None:
+                self._seed_preferred(node, state, value)
+            return value
         action, anode = self._ucb(node, rng, depth == 0)
         nxt, obs, reward, terminal = model.step(state, action, rng)
         if terminal:
@@ -266,6 +288,8 @@ class POMCP(Generic[S, A, Obs]):
             node.actions = {a: StatsActionNode() for a in model.actions(state)}
             node.n += 1
             node.lo = node.hi = node.v = self._estimate(state, depth, rng)
+            if self._preferred is not None:
+                self._seed_preferred(node, state, node.v)
             return node.v
         scale = node.hi - node.lo if self._scaled else 1.0
         action, anode = self._ucb(node, rng, depth == 0, scale)
@@ -335,27 +359,32 @@ class POMCP(Generic[S, A, Obs]):
             depth += 1
         return total
 
-    def _default(self, state: S) -> A | None:
-        pick = getattr(self.model, "default_action", None)
-        return pick(state) if callable(pick) else None
+    def _seed_preferred(self, node: HistoryNode, state: S, estimate: float) -> None:
+        """Start the model's preferred actions with pretend visits (a prior that fades)."""
+        assert node.actions is not None
+        visits = self.config.preferred_visits
+        value = self.config.preferred_value
+        value = estimate if value is None else value
+        for action in self._preferred(state):
+            anode = node.actions.get(action)
+            if anode is None or anode.n:
+                continue
+            anode.n = visits
+            anode.value = value
+            if isinstance(anode, StatsActionNode):
+                anode.reward = value  # its Bellman value starts at the prior too
+            node.n += visits
 
-    def _greedy(self, node: HistoryNode, default: A | None) -> A:
-        """The best-valued root action; a model's default action (e.g. "do nothing") is kept
-        unless another beats it by more than ``default_margin`` and ``default_z`` standard
-        errors of the difference (the noise of a small search)."""
+    def _answer(self, node: HistoryNode) -> A:
+        """The root's answer: the best valued tried action (ties: the more visited), or with
+        ``final="visits"`` the most visited (ties: the better valued)."""
         assert node.actions is not None
         tried = [(child.value, child.n, a) for a, child in node.actions.items() if child.n]
         if not tried:
-            return default if default is not None else next(iter(node.actions))
-        value, _, best = max(tried, key=lambda t: (t[0], t[1]))
-        keep = node.actions.get(default) if default is not None else None
-        if keep is None or not keep.n:
-            return best  # type: ignore[no-any-return]
-        need, other = self.config.default_margin, node.actions[best]
-        if self.config.default_z and keep.n > 1 and other.n > 1:
-            se = math.sqrt(keep.m2 / (keep.n - 1) / keep.n + other.m2 / (other.n - 1) / other.n)
-            need = max(need, self.config.default_z * se)
-        return default if value - keep.value <= need else best  # type: ignore[return-value]
+            return next(iter(node.actions))  # type: ignore[no-any-return]
+        if self.config.final == "visits":
+            return max(tried, key=lambda t: (t[1], t[0]))[2]  # type: ignore[no-any-return]
+        return max(tried, key=lambda t: (t[0], t[1]))[2]  # type: ignore[no-any-return]
 
     # --- tree reuse ----------------------------------------------------------------------
     def update(self, action: A, observation: Obs, rng: random.Random, *,

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from backend.domain.actions import RobotAction
+from backend.domain.paths import UNREACHABLE
 from backend.domain.rules import Game, WorldState
 from backend.planning.walks import RobotWalker
 from backend.planning.worlds import MapPrior
@@ -113,8 +114,8 @@ class TeamModel:
         self._table = lay.step_table
         self._holes = lay.holes
         self._oracle = game.oracle
-        self._greedy_key = -1
-        self._greedy: tuple[tuple[int, ...], ...] = ()
+        self._choice_cache: dict[tuple[int, int, int, int],
+                                 tuple[bool, tuple[int, ...], tuple[int, ...]]] = {}
         self._moves = tuple(tuple(d for d in range(4) if row[d] >= 0) for row in self._table)
         self._walker = RobotWalker(game.oracle, map_prior)
         # the steering answer: take control, with an explanation when the robot may give one
@@ -129,8 +130,8 @@ class TeamModel:
         return self.robot_actions
 
     def default_action(self, state: TeamState) -> int:
-        """What the robot does unless the search finds better: the steering robot of the
-        leaf values (take control, explaining when it may, when the proposed move brings the
+        """The answer the search's prior prefers: the steering robot of the leaf values
+        (take control, explaining when it may, when the proposed move brings the
         team no closer to the goal on the robot's map; otherwise let it through). The
         adversarial model's default is letting every move through."""
         game = state.game or self.game
@@ -139,6 +140,10 @@ class TeamModel:
                 and off_robot_path(game, state.world, human)):
             return self._steer
         return int(RobotAction.NO_ASSIST)
+
+    def preferred_actions(self, state: TeamState) -> tuple[int, ...]:
+        """The search's prior (``PlannerConfig.preferred_visits``): the default answer."""
+        return (self.default_action(state),)
 
     def step(self, state: TeamState, action: int,
              rng: random.Random) -> tuple[TeamState, int, float, bool]:
@@ -265,7 +270,8 @@ class TeamModel:
                             game: Game | None = None) -> float:
         """How likely the imagined human in ``game``'s world is to propose ``human`` now, up
         to factors that are the same in every world (a refusal or a sensor check says nothing
-        about the map): the robot reads what the human knows from what it chooses."""
+        about the map): the robot reads what the human knows from what it chooses. Exactly
+        the probability ``_move`` draws with, so the weights and the simulations agree."""
         if human >= 4:
             return 1.0
         exclude = -1
@@ -275,69 +281,72 @@ class TeamModel:
             if human == opposing:
                 return 1.0
             exclude = opposing
-        options = self._moves[world.pos]
-        if exclude >= 0 and exclude in options and len(options) > 1:
-            options = tuple(d for d in options if d != exclude)
-        if human not in options:
-            return 0.0
-        sim = self.sim
-        if sim.random_walk:
-            return 1.0 / len(options)
-        blocked = self._holes | (game or self.game).human_believed(world)
-        row = self._table[world.pos]
-        safe = options
-        if sim.safe_random_moves:
-            safe = tuple(d for d in options if not blocked >> row[d] & 1) or options
-        wander = (1.0 / len(safe)) if human in safe else 0.0
-        best = self._oracle.best_table(blocked)[world.pos]
-        if exclude >= 0:
-            best = tuple(d for d in best if d != exclude)
-        greedy = ((1.0 / len(best)) if human in best else 0.0) if best else wander
-        return sim.epsilon * wander + (1.0 - sim.epsilon) * greedy
+        goes_on, wander, greedy = self._choices(world, exclude, game or self.game)
+        if goes_on:
+            return 1.0 if human == exclude else 0.0
+        eps = self.sim.epsilon if not self.sim.random_walk else 1.0
+        p = eps / len(wander) if human in wander else 0.0
+        if human in greedy:
+            p += (1.0 - eps) / len(greedy)
+        return p
 
     def _move(self, world: WorldState, exclude: int, rng: random.Random,
               game: Game | None = None) -> int:
-        pos = world.pos
-        sim = self.sim
-        options = self._moves[pos]
-        if exclude >= 0 and exclude in options and len(options) > 1:
-            options = tuple(d for d in options if d != exclude)
-            if sim.safe_random_moves and not sim.random_walk:
-                # every other move enters a hole or a cell the human believes slippery: a
-                # person goes on as proposed (unless that is as bad, or only holes are left)
-                row = self._table[pos]
-                danger = self._holes | (game or self.game).human_believed(world)
-                if all(danger >> row[d] & 1 for d in options) and (
-                        not danger >> row[exclude] & 1
-                        or all(self._holes >> row[d] & 1 for d in options)):
-                    return exclude
-        if not sim.random_walk:
-            blocked = self._holes | (game or self.game).human_believed(world)
-            if rng.random() >= sim.epsilon:
-                if blocked != self._greedy_key:  # knowledge rarely changes within a search
-                    self._greedy_key = blocked
-                    self._greedy = self._oracle.best_table(blocked)
-                best = self._greedy[pos]
-                if exclude >= 0 and exclude in best:
-                    best = tuple(d for d in best if d != exclude)
-                if best:
-                    return best[0] if len(best) == 1 else best[int(rng.random() * len(best))]
-                if exclude >= 0:
-                    return self._ranked_move(world, exclude, rng, blocked)
-                # no path on its knowledge: wander (below)
-            if sim.safe_random_moves:
-                row = self._table[pos]
-                options = tuple(d for d in options if not blocked >> row[d] & 1) or options
-        return options[int(rng.random() * len(options))]
+        """The imagined human's move (``exclude``: the move it was told not to make), drawn as
+        the simulated humans of ``backend.humans.planner`` choose: with probability epsilon a
+        random move that avoids what it sees as dangerous, else a shortest-path move on its
+        own map, or, where its map shows no way, the way that crosses the fewest cells it
+        believes slippery."""
+        goes_on, wander, greedy = self._choices(world, exclude, game or self.game)
+        if goes_on:
+            return exclude
+        options = wander if (self.sim.random_walk or rng.random() < self.sim.epsilon) else greedy
+        return options[0] if len(options) == 1 else options[int(rng.random() * len(options))]
 
-    def _ranked_move(self, world: WorldState, exclude: int, rng: random.Random,
-                     blocked: int) -> int:
-        """The best move other than ``exclude`` (the greedy move itself was excluded)."""
-        options = self._moves[world.pos]
-        if len(options) > 1:
-            options = tuple(d for d in options if d != exclude)
-        dist = self._oracle.distances(blocked)
-        row = self._table[world.pos]
-        best = min(dist[row[d]] for d in options)
-        chosen = [d for d in options if dist[row[d]] == best]
-        return chosen[0] if len(chosen) == 1 else chosen[int(rng.random() * len(chosen))]
+    def _choices(self, world: WorldState, exclude: int,
+                 game: Game) -> tuple[bool, tuple[int, ...], tuple[int, ...]]:
+        """(goes on with ``exclude``, the random move's options, the greedy move's ties) for
+        the human at ``world.pos`` in ``game``'s world, cached by what the human knows."""
+        pos = world.pos
+        believed = game.human_believed(world)
+        known = world.revealed & believed  # slippery cells the human knows for certain
+        key = (believed, known, pos, exclude)
+        found = self._choice_cache.get(key)
+        if found is None:
+            found = self._work_out_choices(pos, exclude, believed, known)
+            if len(self._choice_cache) > 100_000:
+                self._choice_cache.clear()
+            self._choice_cache[key] = found
+        return found
+
+    def _work_out_choices(self, pos: int, exclude: int, believed: int,
+                          known: int) -> tuple[bool, tuple[int, ...], tuple[int, ...]]:
+        sim, row, holes = self.sim, self._table[pos], self._holes
+        moves = self._moves[pos]
+        allowed = tuple(d for d in moves if d != exclude) or moves
+        if sim.random_walk:
+            return False, allowed, allowed
+        if not sim.safe_random_moves:  # the literal mover: any move, a hole-blind cut-off way
+            blocked = holes | believed
+            return False, allowed, self._ties(allowed, row, self._oracle.distances(blocked),
+                                              self._oracle.distances(holes))
+        blocked = holes | believed
+        if exclude in moves and not blocked >> row[exclude] & 1 and all(
+                blocked >> row[d] & 1 for d in moves if d != exclude):
+            return True, (), ()  # told to do something else where all else is dangerous
+        unholed = (tuple(d for d in allowed if not holes >> row[d] & 1)
+                   or tuple(d for d in moves if not holes >> row[d] & 1) or allowed)
+        wander = tuple(d for d in allowed if not blocked >> row[d] & 1) or unholed
+        hard = holes | known
+        cut_off = self._oracle.distances_crossing_fewest(hard, believed & ~known)
+        return False, wander, self._ties(unholed, row, self._oracle.distances(blocked), cut_off)
+
+    @staticmethod
+    def _ties(options: tuple[int, ...], row: tuple[int, int, int, int], dist: tuple[int, ...],
+              fallback: tuple[int, ...]) -> tuple[int, ...]:
+        """The options closest to the goal on ``dist``, else on ``fallback``, else all."""
+        for way in (dist, fallback):
+            best = min(way[row[d]] for d in options)
+            if best < UNREACHABLE:
+                return tuple(d for d in options if way[row[d]] == best)
+        return options

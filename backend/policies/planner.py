@@ -65,13 +65,14 @@ class PlannerPolicyConfig:
     # the compliance counts every particle starts from (default Beta(1,1) per type)
     compliance_prior: tuple[int, ...] | None = None
     robot_actions: tuple[int, ...] = ALL_ROBOT_ACTIONS
-    # the search keeps the model's default answer (the steering robot's: take control when the
-    # move leaves the robot's path; the adversary's: let it through) unless another answer's
-    # value is higher by more than this many points and this many standard errors of the
-    # difference (at 100 simulations root values carry a few points of noise; see
-    # docs/simulation-results.md for how they were chosen)
-    default_margin: float = 1.0
-    default_z: float = 2.0
+    # the search's prior: every new node starts the model's default answer (the steering
+    # robot's: take control when the move leaves the robot's path; the adversary's: let it
+    # through) with this many pretend visits at the node's leaf value, as Silver & Veness'
+    # preferred actions; real simulations overrule it (0: no prior)
+    preferred_visits: int = 50
+    # the answer is the most visited root action (values resting on a few simulations are
+    # noise), or with "value" the best valued
+    final: str = "visits"
     # the sampled worlds are weighed by how likely the human's latest proposals are in each
     # (0: not at all; more than the current one overweighs the imagined human's model)
     proposals_read: int = 1
@@ -84,12 +85,19 @@ class PlannerPolicyConfig:
     # paper's rollouts with uniformly random robot answers) or "no_assist" (rollouts without
     # interventions); see docs/simulation-results.md for how they compare.
     rollout: str = "estimate"
+    # how the leaf walk is valued in "belief" worlds: "sampled" walks each simulation's own
+    # sampled world (falls where that world is slippery, so the maps' joint structure counts);
+    # "expected" charges every cell its marginal chance of a fall (lower variance, but blind to
+    # a way that the maps block; see docs/simulation-results.md)
+    leaf_walk: str = "expected"
 
     def __post_init__(self) -> None:
         if self.world_model not in WORLD_MODELS:
             raise ValueError(f"world_model must be one of {', '.join(WORLD_MODELS)}")
-        if not (self.default_margin >= 0 and self.default_z >= 0):
-            raise ValueError("default_margin and default_z must not be negative")
+        if self.preferred_visits < 0:
+            raise ValueError("preferred_visits must not be negative")
+        if self.final not in ("value", "visits"):
+            raise ValueError("final must be 'value' or 'visits'")
         if self.proposals_read < 0:
             raise ValueError("proposals_read must not be negative")
         if not 0 < self.proposal_floor <= 1:
@@ -102,6 +110,8 @@ class PlannerPolicyConfig:
             raise ValueError("robot_actions must include no-assist")
         if self.rollout not in ROLLOUTS:
             raise ValueError(f"rollout must be one of {', '.join(ROLLOUTS)}")
+        if self.leaf_walk not in ("sampled", "expected"):
+            raise ValueError("leaf_walk must be 'sampled' or 'expected'")
         if self.n_particles < 1:
             raise ValueError("n_particles must be at least 1")
 
@@ -163,7 +173,8 @@ class PlannerPolicy:
         worlds = self._worlds(view, rng)
         model = TeamModel(worlds[0], cfg.human, sign=cfg.sign,
                           robot_actions=cfg.robot_actions, rollout=cfg.rollout,
-                          map_prior=cfg.map_prior if cfg.world_model == "belief" else None)
+                          map_prior=cfg.map_prior if (cfg.world_model == "belief"
+                                                      and cfg.leaf_walk == "expected") else None)
         human = int(view.human_action)
         # identical particles carry no more information than one of them
         counts = self.belief.distinct if len(self.belief.distinct) == 1 else self.belief.particles
@@ -176,9 +187,8 @@ class PlannerPolicy:
                                worlds[i % len(worlds)]) for i in range(n)]
         planner = self._planner
         if planner is None or self._last_action is None or not cfg.reuse_tree:
-            settings = replace(cfg.search,
-                               default_margin=max(cfg.search.default_margin, cfg.default_margin),
-                               default_z=max(cfg.search.default_z, cfg.default_z))
+            settings = replace(cfg.search, preferred_visits=cfg.preferred_visits,
+                               final=cfg.final)  # type: ignore[arg-type]
             planner = POMCP(model, settings, particles)
         else:
             readings = view.believed_slippery & view.layout.around[view.pos]
@@ -273,6 +283,9 @@ class PlannerPolicy:
             "map_prior": asdict(cfg.map_prior),
             "compliance_prior": list(cfg.compliance_prior) if cfg.compliance_prior else None,
             "rollout": cfg.rollout,
+            "leaf_walk": cfg.leaf_walk,
+            "preferred_visits": cfg.preferred_visits,
+            "final": cfg.final,
             "robot_actions": [RobotAction(a).name.lower() for a in cfg.robot_actions],
         }
 

@@ -21,7 +21,19 @@ def fell_into(turn: dict[str, Any], board: dict[str, Any]) -> int:
     direction = turn["robot_direction"] or turn["human_action"].removeprefix("move_")
     r, c = divmod(turn["pos_before"], board["cols"])
     dr, dc = STEP[direction]
-    return (r + dr) * board["cols"] + c + dc
+    return int((r + dr) * board["cols"] + c + dc)
+
+
+def fall_sentence(turn: dict[str, Any], into_hole: bool) -> str:
+    """A fall on the robot's own take-control move names the ice the robot moved onto, as a
+    risk when its explanation said it would cross ice it thinks slippery."""
+    if into_hole:
+        return "The robot fell into a hole."
+    if not turn["robot_action"].startswith("take_control"):
+        return "The ice was slippery: the robot slipped into the water."
+    if "takes us onto ice I think is slippery" in (turn["explanation"] or ""):
+        return "The ice the robot risked was slippery: it slipped into the water."
+    return "The ice the robot moved onto was slippery: it slipped into the water."
 
 
 def test_a_walk_through_the_study_gets_its_words_from_the_server(client: TestClient) -> None:
@@ -34,8 +46,7 @@ def test_a_walk_through_the_study_gets_its_words_from_the_server(client: TestCli
         title, outcome = turn["title"], turn["outcome"]
         if turn["fell"]:
             cell = fell_into(turn, board)
-            what = ("The robot fell into a hole." if cell in board["holes"]
-                    else "The ice was slippery: the robot slipped into the water.")
+            what = fall_sentence(turn, cell in board["holes"])
             assert outcome is not None and outcome.startswith(what)
         if turn["robot_action"] in TITLES:
             assert title == TITLES[turn["robot_action"]]

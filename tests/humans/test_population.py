@@ -98,7 +98,7 @@ def test_random_moves_option() -> None:
     [
         ("", "empty population"),
         (" ; ", "empty population"),
-        ("robot:psi=1", "'static' or 'dynamic'"),
+        ("robot:psi=1", "'static', 'typed' or 'dynamic'"),
         ("static", "expected 'static:key=value"),
         ("static:psi=0.7", "needs theta"),
         ("static:theta=0.5", "needs psi"),

@@ -271,7 +271,9 @@ def test_posterior_learns_a_static_users_compliance() -> None:
     # rounds until about 100 responses are pooled (since humans no longer fall into the
     # same cell again and again, one round holds anywhere from one to fifty)
     while total_responses < 100 and seed < 60:
-        policy = PlannerPolicy(bayes_pomcp(PlannerConfig(n_sims=20), robot_actions=(0, 1)))
+        # no search prior: 20 simulations must reach the interruptions whose answers it learns
+        policy = PlannerPolicy(bayes_pomcp(PlannerConfig(n_sims=20), robot_actions=(0, 1),
+                                           preferred_visits=0))
         result = play_round(grid, human, policy, RoundParams(max_steps=300),
                             random.Random(seed))
         seed += 1

@@ -358,7 +358,7 @@ def test_valid_configs(kwargs: dict[str, object]) -> None:
     assert cfg.depth_limit >= 1
 
 
-# --- root_min_visits and default_margin ------------------------------------------------
+# --- root_min_visits and the preferred-action prior --------------------------------------------
 
 def test_root_min_visits_forces_every_root_action() -> None:
     model = Bandit({0: 1.0, 1: 0.0, 2: 0.0})
@@ -372,29 +372,8 @@ def test_root_min_visits_forces_every_root_action() -> None:
     assert action == 0
 
 
-@pytest.mark.parametrize(("margin", "expected"), [(0.0, 1), (0.25, 1), (0.5, 0), (1.0, 0)])
-def test_default_margin_keeps_the_default_action(margin: float, expected: int) -> None:
-    # action 1 beats the default 0 by exactly 0.5
-    model = BanditWithDefault({0: 0.0, 1: 0.5, 2: -1.0})
-    cfg = PlannerConfig(n_sims=60, default_margin=margin)
-    action, info = POMCP(model, cfg, [0]).plan()
-    assert info.action_values == {0: 0.0, 1: 0.5, 2: -1.0}
-    assert action == expected
-
-
-def test_default_margin_yields_to_a_clearly_better_action() -> None:
-    model = BanditWithDefault({0: 0.0, 1: 2.0})
-    assert POMCP(model, PlannerConfig(n_sims=40, default_margin=1.0), [0]).plan()[0] == 1
-    # a tie keeps the default even with no margin
-    tie = BanditWithDefault({0: 1.0, 1: 1.0})
-    assert POMCP(tie, PlannerConfig(n_sims=40, exploration=0.0), [0]).plan()[0] == 0
-    # without a default_action the margin has nothing to protect
-    plain = Bandit({0: 0.0, 1: 0.5})
-    assert POMCP(plain, PlannerConfig(n_sims=40, default_margin=1.0), [0]).plan()[0] == 1
-
-
-class NoisyBandit:
-    """One step: action 0 (the default) pays N(0, sd), action 1 pays N(lead, sd)."""
+class NoisyPreferred:
+    """One step: action 0 (the preferred one) pays N(0, sd), action 1 pays N(lead, sd)."""
 
     def __init__(self, lead: float, sd: float = 10.0) -> None:
         self.lead, self.sd = lead, sd
@@ -402,22 +381,45 @@ class NoisyBandit:
     def actions(self, state: int) -> tuple[int, ...]:
         return (0, 1)
 
-    def default_action(self, state: int) -> int:
-        return 0
+    def preferred_actions(self, state: int) -> tuple[int, ...]:
+        return (0,)
 
     def step(self, state: int, action: int, rng: random.Random) -> tuple[int, int, float, bool]:
         return state, 0, rng.gauss(self.lead if action else 0.0, self.sd), True
 
 
-def test_default_z_keeps_the_default_unless_the_lead_is_beyond_the_noise() -> None:
-    def choices(lead: float, z: float) -> int:
-        config = PlannerConfig(n_sims=40, max_depth=1, gamma=1.0, exploration=0.0,
-                               root_min_visits=20, default_z=z)
-        return sum(POMCP(NoisyBandit(lead), config, [0]).plan(random.Random(seed))[0]
-                   for seed in range(200))
-    # a lead of 1 with sd 10 at 20 visits each (standard error of the difference about 3.2)
-    assert choices(1.0, 0.0) > 100  # the raw means pick the better arm more often than not
-    assert choices(1.0, 2.0) < 20  # only about 2.5 % of searches see a 2-sigma lead
-    assert choices(25.0, 2.0) == 200  # a lead of about 8 standard errors always wins
-    with pytest.raises(PlanningError, match="default_z"):
-        PlannerConfig(default_z=-1.0)
+def _picks_better(lead: float, sims: int, visits: int, seeds: int = 100) -> int:
+    config = PlannerConfig(n_sims=sims, max_depth=1, gamma=1.0, exploration=5.0,
+                           preferred_visits=visits, preferred_value=0.0, final="visits")
+    return sum(POMCP(NoisyPreferred(lead), config, [0]).plan(random.Random(seed))[0]
+               for seed in range(seeds))
+
+
+def test_the_preferred_action_is_a_prior_that_more_search_overrules() -> None:
+    # a lead of 3 points under noise of 10: at a small budget the prior (40 pretend visits at
+    # the preferred action) mostly keeps it; with more simulations the search's own estimate
+    # takes over and the better action wins nearly always
+    few, more, many = (_picks_better(3.0, n, 40) for n in (30, 300, 3000))
+    assert few < 30
+    assert few < more <= many
+    assert many > 80
+    # with no prior the same small search already picks the better arm more often than not
+    assert _picks_better(3.0, 30, 0) > 50
+
+
+def test_preferred_visits_count_as_visits_at_the_root() -> None:
+    config = PlannerConfig(n_sims=10, max_depth=1, gamma=1.0, exploration=0.0,
+                           preferred_visits=7, preferred_value=5.0)
+    _, info = POMCP(NoisyPreferred(0.0, sd=0.0), config, [0]).plan(random.Random(1))
+    assert info.visit_counts[0] >= 7
+    # a value equal to the prior's: the pretend visits' mean stays at the prior
+    assert info.action_values[0] < 5.0 or info.visit_counts[0] == 7
+
+
+def test_preferred_visits_are_validated() -> None:
+    with pytest.raises(PlanningError, match="preferred_visits"):
+        PlannerConfig(preferred_visits=-1)
+    with pytest.raises(PlanningError, match="preferred_value"):
+        PlannerConfig(preferred_value=float("nan"))
+    with pytest.raises(PlanningError, match="final"):
+        PlannerConfig(final="best")  # type: ignore[arg-type]

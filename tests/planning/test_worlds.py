@@ -122,12 +122,12 @@ def test_the_planner_stops_a_move_into_a_visible_hole() -> None:
 def test_the_planner_takes_control_on_a_long_detour_and_lets_a_good_move_through() -> None:
     game = Game(make_grid(OPEN), RoundParams(max_steps=40))
     policy = PlannerPolicy(bayes_pomcp(PlannerConfig(n_sims=1000)))
-    # at (0, 3) a move left walks away from the goal; down is on the way. Taking control
-    # saves two moves, less what a human who may move back costs: about a point, which
-    # 1000 simulations resolve (300 left it within their noise)
+    # at (0, 3) a move left walks away from the goal; down is on the way. Stepping in (taking
+    # control, or stopping the move so that a complying human goes down) saves moves, less
+    # what a human who may undo it costs: about a point, which 1000 simulations resolve
     away = decide(policy, game, [(1, 0), (1, 0), (1, 0)], HumanAction.MOVE_LEFT)
-    assert RobotAction(int(away.pop("chosen"))).kind == RobotAction.TAKE_CONTROL.kind
-    assert max(away["take_control"], away["take_control_explain"]) > away["no_assist"]
+    assert RobotAction(int(away.pop("chosen"))).intervenes
+    assert max(v for k, v in away.items() if k != "no_assist") > away["no_assist"]
     policy.reset()
     toward = decide(policy, game, [(1, 0), (1, 0), (1, 0)], HumanAction.MOVE_DOWN)
     assert RobotAction(int(toward.pop("chosen"))) is RobotAction.NO_ASSIST

@@ -138,14 +138,16 @@ def turn_wording(outcome: TurnOutcome, layout: Layout) -> dict[str, str | None]:
     """The message's title and outcome sentences, beside ``message`` and ``explanation``:
     with them the reply carries every sentence the participant reads about the turn. A fall
     names only the cell fallen into (a hole on the public map, or the slippery cell the
-    participant sees from then on)."""
+    participant sees from then on), and after a take-control says it was the robot's own move
+    (in the words of its explanation, when that said the move was a risk)."""
     fall = None
     if outcome.fell:
         into_hole = outcome.target >= 0 and bool(layout.holes >> outcome.target & 1)
         fall = Fall.HOLE if into_hole else Fall.SLIPPERY
     notice = turn_notice(outcome.human_action, outcome.effective_robot_action.kind, fall=fall,
                          detected_slippery=outcome.detected_slippery,
-                         reached_goal=outcome.reached_goal, round_over=outcome.after.done)
+                         reached_goal=outcome.reached_goal, round_over=outcome.after.done,
+                         risked=outcome.message.said_risky)
     return {"title": notice.title, "outcome": notice.outcome}
 
 
