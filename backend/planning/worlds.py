@@ -74,8 +74,11 @@ class MapPrior:
     human_fog: PerceptionModel = field(default_factory=lambda: PerceptionModel(0.152, 0.639))
     human_clear: PerceptionModel = field(default_factory=lambda: PerceptionModel(0.026, 0.096))
     # how often each agent's full view shows no way to the goal (``PATTERNS``); None: cells
-    # independent (no joint structure, the prior before issue 27)
-    views_cut_off: tuple[float, float, float, float] | None = PAPER_VIEWS_CUT_OFF
+    # independent. Off by default: with truths as easy as independent cells draw them, a view
+    # that shows no way is best explained by a false alarm on the short way, which makes the
+    # robot trust a cell it reads as slippery too much (docs/simulation-results.md, "Issue 27");
+    # ``PAPER_VIEWS_CUT_OFF`` is the paper's maps' figure
+    views_cut_off: tuple[float, float, float, float] | None = None
 
     def __post_init__(self) -> None:
         if not 0.0 < self.slippery_rate < 1.0:
