@@ -96,7 +96,7 @@ conditions:
     policy: bayes_pomcp
     min_decision_time_s: 1.0
     planner: &planner
-      n_sims: 100       # where quality peaks; more search is not a better robot here
+      n_sims: 100       # the best of 100, 300 and 1000 on the competence runs (issue 27)
       max_time_s: 0.5   # a guard on a slow machine, below the 1 s answer time
       world_model: belief   # sampled worlds from the robot's belief about the map
       explain: true

@@ -100,7 +100,8 @@ class TeamModel:
 
     def __init__(self, game: Game, sim: HumanSimConfig | None = None, *, sign: float = 1.0,
                  robot_actions: tuple[int, ...] = ALL_ROBOT_ACTIONS,
-                 rollout: str = "uniform", map_prior: MapPrior | None = None) -> None:
+                 rollout: str = "uniform", map_prior: MapPrior | None = None,
+                 leaf_worlds: tuple[Game, ...] = ()) -> None:
         """``map_prior`` (set when states carry worlds sampled from the robot's belief) makes
         leaf walks take the expectation over that belief instead of one sampled world."""
         if rollout not in ROLLOUTS:
@@ -118,6 +119,9 @@ class TeamModel:
                                  tuple[bool, tuple[int, ...], tuple[int, ...]]] = {}
         self._moves = tuple(tuple(d for d in range(4) if row[d] >= 0) for row in self._table)
         self._walker = RobotWalker(game.oracle, map_prior)
+        # set: a leaf's walk is valued exactly in each of these worlds and averaged (the
+        # posterior mean of the walk), instead of in its own world or by marginals
+        self._leaf_worlds = leaf_worlds
         # the steering answer: take control, with an explanation when the robot may give one
         steer = [a for a in (int(RobotAction.TAKE_CONTROL_EXPLAIN), int(RobotAction.TAKE_CONTROL))
                  if a in robot_actions]
@@ -208,6 +212,12 @@ class TeamModel:
         return value + gamma * self._walk_value(game, world, gamma)
 
     def _walk_value(self, game: Game, world: WorldState, gamma: float) -> float:
+        if self._leaf_worlds:
+            worlds = self._leaf_worlds
+            return sum(self._one_walk(g, world, gamma) for g in worlds) / len(worlds)
+        return self._one_walk(game, world, gamma)
+
+    def _one_walk(self, game: Game, world: WorldState, gamma: float) -> float:
         params = game.params
         left = params.max_steps - world.steps
         if left <= 0:

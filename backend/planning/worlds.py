@@ -287,3 +287,14 @@ def _base_patterns(layout: Layout, prior: MapPrior, seed: int) -> tuple[float, .
     """The independent prior's pattern frequencies on ``layout`` (``measure_patterns``)."""
     sampler = WorldSampler(layout, prior.independent(), DistanceOracle(layout))
     return sampler.measure_patterns(random.Random(seed))
+
+
+# ``derive_prior`` on 60 maps of the study generator's defaults (``generate_map_set(60,
+# seed=99, **GeneratedMapsConfig().generator_options())``): what a study's generated maps are
+# made of. Their human misreads far more fogged slippery cells than the paper's (0.80).
+STUDY_PRIOR = MapPrior(
+    slippery_rate=0.1698,
+    robot=PerceptionModel(0.0455, 0.3333),
+    human_fog=PerceptionModel(0.1515, 0.7992),
+    human_clear=PerceptionModel(0.0166, 0.1174),
+)

@@ -30,11 +30,13 @@ from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Literal
 
 from backend.domain.actions import HumanResponse, RobotAction
+from backend.domain.errors import MapError
 from backend.domain.grid import GridMap, Layout
 from backend.domain.paths import DistanceOracle
 from backend.domain.rules import Game, RoundParams, WorldState
 from backend.domain.views import RobotView
 from backend.planning.compliance import ComplianceBelief
+from backend.planning.map_tilt import PAPER_TILT, MapTilt, TiltedSampler
 from backend.planning.pomcp import POMCP, PlannerConfig, SearchInfo
 from backend.planning.team_model import (
     ALL_ROBOT_ACTIONS,
@@ -62,6 +64,11 @@ class PlannerPolicyConfig:
     world_model: WorldModel = "belief"
     n_worlds: int = 32  # complete worlds sampled per decision ("belief")
     map_prior: MapPrior = field(default_factory=MapPrior)
+    # the maps' structure on top of the prior's rates (``backend.planning.map_tilt``: walls
+    # across the short ways, views that show no way), fitted to the paper's study maps; the
+    # study server plans generated maps with the generator's (STUDY_PRIOR, STUDY_TILT).
+    # None: independent cells
+    map_tilt: MapTilt | None = PAPER_TILT
     # the compliance counts every particle starts from (default Beta(1,1) per type)
     compliance_prior: tuple[int, ...] | None = None
     robot_actions: tuple[int, ...] = ALL_ROBOT_ACTIONS
@@ -85,11 +92,14 @@ class PlannerPolicyConfig:
     # paper's rollouts with uniformly random robot answers) or "no_assist" (rollouts without
     # interventions); see docs/simulation-results.md for how they compare.
     rollout: str = "estimate"
-    # how the leaf walk is valued in "belief" worlds: "sampled" walks each simulation's own
-    # sampled world (falls where that world is slippery, so the maps' joint structure counts);
-    # "expected" charges every cell its marginal chance of a fall (lower variance, but blind to
-    # a way that the maps block; see docs/simulation-results.md)
-    leaf_walk: str = "expected"
+    # how the leaf walk is valued in "belief" worlds: "pooled" (the default) averages the
+    # steering robot's exact walk over ``leaf_worlds`` of the root's sampled worlds (the
+    # posterior mean of the walk: it sees the walls the tilted worlds carry, and root values
+    # come out calibrated); "sampled" walks each simulation's own world (unbiased, noisier);
+    # "expected" charges every cell its marginal chance of a fall (cheap, but blind to walls:
+    # about 20 points optimistic, and more search exploits it; docs/simulation-results.md)
+    leaf_walk: str = "pooled"
+    leaf_worlds: int = 8  # "pooled": the walk's mean over this many of the root's worlds
 
     def __post_init__(self) -> None:
         if self.world_model not in WORLD_MODELS:
@@ -110,8 +120,10 @@ class PlannerPolicyConfig:
             raise ValueError("robot_actions must include no-assist")
         if self.rollout not in ROLLOUTS:
             raise ValueError(f"rollout must be one of {', '.join(ROLLOUTS)}")
-        if self.leaf_walk not in ("sampled", "expected"):
-            raise ValueError("leaf_walk must be 'sampled' or 'expected'")
+        if self.leaf_walk not in ("sampled", "expected", "pooled"):
+            raise ValueError("leaf_walk must be 'sampled', 'expected' or 'pooled'")
+        if self.leaf_worlds < 1:
+            raise ValueError("leaf_worlds must be at least 1")
         if self.n_particles < 1:
             raise ValueError("n_particles must be at least 1")
 
@@ -138,15 +150,21 @@ class PlannerPolicy:
         # the human's latest proposals with the states they were made in: what the worlds
         # are weighed by (kept in the snapshot, so a restored policy weighs the same)
         self._proposals: list[tuple[WorldState, int]] = []
+        # sampled worlds (slippery, human errors, robot errors) carried over from a snapshot:
+        # drawing them costs more than a search, and a restored policy must plan the same
+        self._restored: list[tuple[int, int, int]] = []
 
     def snapshot(self) -> dict[str, Any]:
         """The compliance belief as distinct particles with their multiplicities (a handful of
         numbers: with the paper's uniform prior every particle is the same). The search tree is
         not kept: a restored policy searches from a fresh tree."""
         counts = Counter(self.belief.particles)
+        worlds = [[g.grid.slippery, g.grid.human_errors, g.grid.robot_errors]
+                  for g in self._pool] if self._pool else [list(w) for w in self._restored]
         return {"categories": self.belief.categories,
                 "particles": [[*p, n] for p, n in counts.items()],
-                "proposals": [[*world, human] for world, human in self._proposals]}
+                "proposals": [[*world, human] for world, human in self._proposals],
+                "worlds": worlds}
 
     def restore(self, state: Mapping[str, Any]) -> None:
         self.reset()
@@ -165,16 +183,26 @@ class PlannerPolicy:
             particles += [tuple(row[:-1])] * row[-1]
         self.belief = ComplianceBelief.from_particles(particles, categories=k)
         self._proposals = [_proposal_of(row) for row in state.get("proposals", [])]
+        worlds = state.get("worlds", [])
+        if not isinstance(worlds, list) or not all(
+                isinstance(w, list) and len(w) == 3
+                and all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in w)
+                for w in worlds):
+            raise ValueError("worlds are lists of three bitmasks (slippery, human errors, "
+                             "robot errors)")
+        self._restored = [(w[0], w[1], w[2]) for w in worlds]
 
     def decide(self, view: RobotView, rng: random.Random) -> RobotDecision:
         cfg = self.config
         if cfg.update_belief and view.response is not HumanResponse.NO_INTERVENTION:
             self.belief = self.belief.update(view.state.prev_robot, view.response, rng)
         worlds = self._worlds(view, rng)
+        belief = cfg.world_model == "belief"
+        pooled = tuple(worlds[:cfg.leaf_worlds]) if belief and cfg.leaf_walk == "pooled" else ()
         model = TeamModel(worlds[0], cfg.human, sign=cfg.sign,
                           robot_actions=cfg.robot_actions, rollout=cfg.rollout,
-                          map_prior=cfg.map_prior if (cfg.world_model == "belief"
-                                                      and cfg.leaf_walk == "expected") else None)
+                          map_prior=cfg.map_prior if (belief and cfg.leaf_walk == "expected")
+                          else None, leaf_worlds=pooled)
         human = int(view.human_action)
         # identical particles carry no more information than one of them
         counts = self.belief.distinct if len(self.belief.distinct) == 1 else self.belief.particles
@@ -245,9 +273,13 @@ class PlannerPolicy:
                 game = self._games[(key, view.params)] = Game(grid, view.params)
             return [game]
         if self._sampler is None or self._sampler.layout != view.layout:
+            restored = self._restored_worlds(view)
             self._oracle = DistanceOracle(view.layout)
-            self._sampler = WorldSampler(view.layout, cfg.map_prior, self._oracle)
-            self._pool = []
+            self._sampler = (WorldSampler(view.layout, cfg.map_prior, self._oracle)
+                             if cfg.map_tilt is None else
+                             TiltedSampler(view.layout, cfg.map_prior, self._oracle,
+                                           cfg.map_tilt))
+            self._pool = [Game(grid, view.params, oracle=self._oracle) for grid in restored]
         sampler, oracle = self._sampler, self._oracle
         known = RobotKnowledge(seen=view.state.robot_seen, revealed=view.state.revealed,
                                believed_slippery=view.believed_slippery)
@@ -258,6 +290,19 @@ class PlannerPolicy:
             pool.append(Game(sampler.sample(known, rng), view.params, oracle=oracle))
         self._pool = pool
         return pool
+
+    def _restored_worlds(self, view: RobotView) -> list[GridMap]:
+        """The snapshot's worlds on this layout (a stored mask that does not fit it is
+        refused: the snapshot belongs to another map)."""
+        out = []
+        for slippery, human, robot in self._restored:
+            try:
+                out.append(GridMap(layout=view.layout, slippery=slippery, human_errors=human,
+                                   robot_errors=robot))
+            except MapError as error:
+                raise ValueError(f"a stored world does not fit this map: {error}") from None
+        self._restored = []
+        return out
 
     @staticmethod
     def _info(search: SearchInfo) -> dict[str, Any]:
@@ -281,6 +326,7 @@ class PlannerPolicy:
             "world_model": cfg.world_model,
             "n_worlds": cfg.n_worlds,
             "map_prior": asdict(cfg.map_prior),
+            "map_tilt": asdict(cfg.map_tilt) if cfg.map_tilt is not None else None,
             "compliance_prior": list(cfg.compliance_prior) if cfg.compliance_prior else None,
             "rollout": cfg.rollout,
             "leaf_walk": cfg.leaf_walk,

@@ -175,8 +175,9 @@ def test_the_human_heading_for_a_cell_makes_worlds_where_it_is_safe_likelier() -
     view = robot_view(game, s, HumanAction.MOVE_DOWN)
     shares = {}
     for read in (0, 1):
+        # independent cells, where the unweighted share is Bayes' rule on the reading alone
         policy = PlannerPolicy(bayes_pomcp(PlannerConfig(n_sims=20), n_worlds=300,
-                                           proposals_read=read))
+                                           proposals_read=read, map_tilt=None))
         policy.decide(view, random.Random(4))
         assert policy._planner is not None
         root = policy._planner.root.particles

@@ -123,6 +123,7 @@ def measure_costs(config: StudyConfig, *, turns: int = 40, seed: int = 0) -> lis
         settings = condition.model_dump(mode="json")
         rules = asdict(config.round_params())
         map_name, map_text = grid.name, format_map_text(grid)
+        source = "generated" if map_name == GENERATED_SAMPLE else None
         game = Game(grid, config.round_params())
         rng = random.Random(seed)
         human = StaticHuman(0.7, BetaSpec(75, 25))
@@ -135,7 +136,7 @@ def measure_costs(config: StudyConfig, *, turns: int = 40, seed: int = 0) -> lis
                 human.reset()
             proposal = human.act(human_view(game, state), rng)
             request = DecisionRequest(settings=settings, map_name=map_name, map_text=map_text,
-                                      rules=rules,
+                                      rules=rules, map_source=source,
                                       world=tuple(state), human_action=int(proposal),
                                       policy_state=policy_state, seed=turn_seed(seed, turn))
             started = time.perf_counter()
@@ -297,6 +298,9 @@ def _conditions(config: StudyConfig) -> list[ConditionConfig]:
     return [condition for condition, _ in _conditions_with_maps(config)]
 
 
+GENERATED_SAMPLE = "capacity-sample"  # the generated map that capacity is measured on
+
+
 def _conditions_with_maps(config: StudyConfig) -> list[tuple[ConditionConfig, GridMap]]:
     """Every condition a participant meets, each once, with a map it is played on (for
     generated maps, one drawn with a fixed seed: the same statistics as those played)."""
@@ -305,7 +309,7 @@ def _conditions_with_maps(config: StudyConfig) -> list[tuple[ConditionConfig, Gr
         condition = config.resolve_condition(warmup.condition)
         seen.setdefault(condition.id, (condition, grid_for(warmup.map)))
     generated = config.maps.generate
-    main = (generate_map(rng=random.Random(0), name="capacity-sample",
+    main = (generate_map(rng=random.Random(0), name=GENERATED_SAMPLE,
                          **generated.generator_options())
             if generated is not None else grid_for(config.maps.pool[0]))
     for condition in config.conditions:

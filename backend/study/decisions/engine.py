@@ -36,7 +36,9 @@ from backend.domain.mapfile import parse_map_text
 from backend.domain.rules import Game, WorldState
 from backend.domain.views import robot_view
 from backend.map_library import study_maps
+from backend.planning.map_tilt import STUDY_TILT
 from backend.planning.pomcp import PlannerConfig
+from backend.planning.worlds import STUDY_PRIOR
 from backend.policies.base import NoAssistPolicy, RobotPolicy
 from backend.policies.heuristic import HeuristicPolicy
 from backend.policies.planner import (
@@ -74,6 +76,9 @@ class DecisionRequest:
     policy_state: dict[str, Any]
     seed: int
     map_text: str | None = None  # the round's stored map; None: the library map of map_name
+    # where the map came from (Round.map_source): "generated" maps are the study generator's,
+    # and the planner's map prior is the generator's own (``planning.map_tilt.STUDY_TILT``)
+    map_source: str | None = None
 
 
 @dataclass(frozen=True)
@@ -128,8 +133,10 @@ def world_model(planner: dict[str, Any]) -> str:
     return str(planner.get("world_model", "belief"))
 
 
-def build_policy(settings: dict[str, Any], grid: GridMap) -> RobotPolicy:
-    """The robot of one condition (a study config's condition block, as a dict)."""
+def build_policy(settings: dict[str, Any], grid: GridMap,
+                 map_source: str | None = None) -> RobotPolicy:
+    """The robot of one condition (a study config's condition block, as a dict) on a map from
+    ``map_source`` (a generated map is planned with the generator's own prior)."""
     policy = settings["policy"]
     if policy == "no_assist":
         return NoAssistPolicy()
@@ -141,6 +148,8 @@ def build_policy(settings: dict[str, Any], grid: GridMap) -> RobotPolicy:
                                max_time_s=time_bound(settings))
         world = world_model(planner)
         config: PlannerPolicyConfig = PLANNER_FACTORIES[policy](search, world_model=world)
+        if map_source == "generated":
+            config = replace(config, map_prior=STUDY_PRIOR, map_tilt=STUDY_TILT)
         if not planner.get("explain", True):
             config = replace(config, robot_actions=NO_EXPLANATION_ACTIONS)
         return PlannerPolicy(config, true_map=grid if world == "true_map" else None)
@@ -153,7 +162,7 @@ def compute_decision(request: DecisionRequest) -> DecisionResult:
     grid = grid_for(request.map_name, request.map_text)
     game = Game(grid, round_params(request.rules))
     world = WorldState(*request.world)
-    policy = build_policy(request.settings, grid)
+    policy = build_policy(request.settings, grid, request.map_source)
     policy.restore(request.policy_state)
     view = robot_view(game, world, HumanAction(request.human_action))
     decision = policy.decide(view, random.Random(request.seed))

@@ -196,6 +196,7 @@ def begin_turn(round_: Round, *, seq: int, action: str,
         check_sensor_target(game, state, proposal)
     request = DecisionRequest(settings=round_.policy_settings, map_name=round_.map_name,
                               map_text=round_.map_text, rules=round_.rules,
+                              map_source=round_.map_source,
                               world=tuple(round_.world),
                               human_action=int(proposal), policy_state=round_.policy_state,
                               seed=turn_seed(round_.seed, round_.turns))

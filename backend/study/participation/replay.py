@@ -189,7 +189,7 @@ def decisions_reproduced(round_: Round, steps: Sequence[Step]) -> list[Mismatch]
         human = int(logged_human_action(step.human_action))
         decision = compute_decision(DecisionRequest(
             settings=round_.policy_settings, map_name=round_.map_name,
-            map_text=round_.map_text, rules=round_.rules,
+            map_text=round_.map_text, rules=round_.rules, map_source=round_.map_source,
             world=tuple(state), human_action=human, policy_state=policy_state,
             seed=turn_seed(round_.seed, step.index)))
         outcome = resolve_turn(game, state, human, decision.action)

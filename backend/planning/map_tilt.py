@@ -56,6 +56,15 @@ class MapTilt:
             raise ValueError("steps_per_cell must be positive")
 
 
+# Fitted by ``fit_tilt`` (10 rounds; docs/simulation-results.md, "Issue 27"): on the paper's
+# MAP1..MAP13 (mean detour 7.23 moves; the sampler draws 6.4-7.0) and on 60 maps of the study
+# generator's defaults, seed 99, with their own rates (``worlds.STUDY_PRIOR``; detour 7.93,
+# drawn 7.6-7.7). Pattern weights are noisy to about 0.2 (156 and 180 draws per round).
+PAPER_TILT = MapTilt(lam=1.0, pattern_log_weights=(0.0, 0.01, 0.86, 1.61), steps_per_cell=20.0)
+STUDY_TILT = MapTilt(lam=1.43, pattern_log_weights=(0.0, -0.08, 2.08, 2.63),
+                     steps_per_cell=20.0)
+
+
 class TiltedSampler(WorldSampler):
     """``WorldSampler`` with the tilt: an independent draw, then MCMC steps."""
 
@@ -83,10 +92,34 @@ class TiltedSampler(WorldSampler):
         return self.tilt.lam * stats[0] + self.tilt.pattern_log_weights[stats[1]]
 
     def sample(self, known: RobotKnowledge, rng: random.Random) -> GridMap:
-        grid = super().sample(known, rng)  # independent and reachable
-        if not self._reachable(grid):
-            return grid
+        grid = self.belief_start(known, rng)
         return self.walk(grid, known, rng, round(self.tilt.steps_per_cell * len(self._ice)))
+
+    def belief_start(self, known: RobotKnowledge, rng: random.Random) -> GridMap:
+        """A chain's first world: the robot's readings taken as the truth where it has read
+        (unseen cells and every human reading drawn from the prior), opened along the way
+        that crosses the fewest cells it reads as slippery if they leave the goal cut off
+        (those readings become its false alarms). It carries the walls the robot sees, which
+        a chain from an independent draw would take very long to build."""
+        lay = self.layout
+        grid = self._draw(known, rng)
+        read = known.seen & ~known.revealed
+        slippery = (grid.slippery & ~read) | (known.believed_slippery & read)
+        robot_errors = grid.robot_errors & ~read
+        hard = lay.holes | (known.revealed & known.believed_slippery)
+        if self.oracle.distances(hard | slippery)[lay.start] >= UNREACHABLE:
+            dist = self.oracle.distances_crossing_fewest(hard, slippery & ~hard)
+            cell = lay.start
+            while cell != lay.goal and dist[cell] < UNREACHABLE:
+                nxt = min((c for c in lay.step_table[cell] if c >= 0), key=lambda c: dist[c])
+                if slippery >> nxt & 1:
+                    slippery &= ~(1 << nxt)
+                    if read >> nxt & 1:
+                        robot_errors |= 1 << nxt  # a false alarm of the robot's
+                cell = nxt
+        human = grid.human_errors
+        return GridMap(layout=lay, slippery=slippery, human_errors=human,
+                       robot_errors=robot_errors)
 
     def walk(self, grid: GridMap, known: RobotKnowledge, rng: random.Random,
              steps: int) -> GridMap:
@@ -117,51 +150,55 @@ class TiltedSampler(WorldSampler):
                        robot_errors=r_err)
 
 
-def fit_tilt(maps: list[GridMap], prior: MapPrior, *, rounds: int = 6, draws: int = 30,
-             seed: int = 0) -> tuple[MapTilt, list[str]]:
-    """Fit ``lam`` and the pattern weights so that worlds drawn on the maps' own layouts (with
-    nothing known) show the maps' mean detour and pattern frequencies: a few rounds of
-    moment matching (each a stochastic gradient step of the exponential family's likelihood).
-    Returns the tilt and one log line per round."""
+def fit_tilt(maps: list[GridMap], prior: MapPrior, *, rounds: int = 8, chains: int = 6,
+             steps_per_cell: float = 20.0, seed: int = 0) -> tuple[MapTilt, list[str]]:
+    """Fit ``lam`` and the pattern weights to the sampler the planner runs: on each map's
+    layout, with nothing known, ``TiltedSampler.sample`` (a chain of ``steps_per_cell`` steps
+    per free cell from the robot-view start) must show the maps' mean detour and pattern
+    frequencies. Chains this short are not at equilibrium (longer ones drift to longer
+    detours under the same tilt), so the fit is of what the planner actually draws; each
+    round moves the parameters by the gap (a Newton step on the mean detour, a log-ratio step
+    on the patterns)."""
     rng = random.Random(seed)
     oracles = {grid.layout.name: DistanceOracle(grid.layout) for grid in maps}
-    target_detour = 0.0
-    target_patterns = [1.0] * 4  # one pseudo-count each, as derive_prior
-    for grid in maps:
-        lay = grid.layout
-        sampler = TiltedSampler(lay, prior, oracles[lay.name], MapTilt(0.0, (0.0,) * 4))
-        detour, pattern = sampler.statistics(grid)
-        target_detour += detour / len(maps)
-        target_patterns[pattern] += 1
-    total = sum(target_patterns)
-    target_freq = [c / total for c in target_patterns]
-    tilt = MapTilt(0.0, (0.0,) * 4)
-    log: list[str] = []
     nothing = RobotKnowledge(seen=0, revealed=0, believed_slippery=0)
+    probe = {g.layout.name: TiltedSampler(g.layout, prior, oracles[g.layout.name],
+                                          MapTilt(0.0, (0.0,) * 4)) for g in maps}
+    data = [probe[g.layout.name].statistics(g) for g in maps]
+    target_detour = sum(d for d, _ in data) / len(data)
+    target = [1.0] * 4
+    for _, p in data:
+        target[p] += 1
+    target_freq = [c / sum(target) for c in target]
+    tilt = MapTilt(0.0, (0.0,) * 4, steps_per_cell=steps_per_cell)
+    log: list[str] = []
+    low, high = 0.0, math.inf
     for step in range(rounds):
-        detours, counts = 0.0, [0.5] * 4
-        n = 0
+        detours: list[int] = []
+        counts = [0.5] * 4
         for grid in maps:
             sampler = TiltedSampler(grid.layout, prior, oracles[grid.layout.name], tilt)
-            for _ in range(draws):
+            for _ in range(chains):
                 world = sampler.sample(nothing, rng)
                 d, p = sampler.statistics(world)
-                detours += d
+                detours.append(d)
                 counts[p] += 1
-                n += 1
-        mean_detour = detours / n
+        mean = sum(detours) / len(detours)
         freq = [c / sum(counts) for c in counts]
-        log.append(f"round={step} lam={tilt.lam:.3f} mean_detour={mean_detour:.2f} "
-                   f"target={target_detour:.2f} patterns="
-                   f"{','.join(f'{f:.3f}' for f in freq)} target="
+        log.append(f"round={step} lam={tilt.lam:.3f} chain_detour={mean:.2f} "
+                   f"maps={target_detour:.2f} chain_patterns="
+                   f"{','.join(f'{f:.3f}' for f in freq)} maps="
                    f"{','.join(f'{f:.3f}' for f in target_freq)}")
-        # a detour's spread under the current tilt is a few moves: a step of the mean gap
-        # over a variance of about 16 is a damped Newton step
-        lam = tilt.lam + (target_detour - mean_detour) / 16.0
-        betas = tuple(b + math.log(t / f) for b, t, f in
-                      zip(tilt.pattern_log_weights, target_freq, freq, strict=True))
-        shift = betas[0]
-        tilt = MapTilt(lam, tuple(b - shift for b in betas))  # type: ignore[arg-type]
+        # the mean detour rises with lam: bisect on it
+        if mean < target_detour:
+            low = tilt.lam
+        else:
+            high = tilt.lam
+        lam = (low + high) / 2 if high < math.inf else max(1.0, 2 * tilt.lam)
+        betas = [b + math.log(t / f) for b, t, f in
+                 zip(tilt.pattern_log_weights, target_freq, freq, strict=True)]
+        tilt = MapTilt(lam, tuple(b - betas[0] for b in betas),  # type: ignore[arg-type]
+                       steps_per_cell=steps_per_cell)
     return tilt, log
 
 
@@ -176,7 +213,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--maps", choices=("paper", "study"), default="paper")
     parser.add_argument("--rounds", type=int, default=6)
-    parser.add_argument("--draws", type=int, default=20)
+    parser.add_argument("--chains", type=int, default=10)
     args = parser.parse_args()
     if args.maps == "paper":
         library = load_maps()
@@ -185,7 +222,7 @@ def main() -> None:
     else:
         maps = generate_map_set(60, seed=99, **GeneratedMapsConfig().generator_options())
         prior = derive_prior(maps)
-    tilt, log = fit_tilt(maps, prior, rounds=args.rounds, draws=args.draws)
+    tilt, log = fit_tilt(maps, prior, rounds=args.rounds, chains=args.chains)
     print("\n".join(log))
     print(tilt)
 
