@@ -48,15 +48,18 @@ class ComplianceBelief:
     @classmethod
     def uniform(cls, n_particles: int = 1000, *, categories: int = 2,
                 prior: Sequence[int] | None = None) -> ComplianceBelief:
-        """All particles at the same prior (default all-ones: Beta(1,1) / Dirichlet(1,1,1))."""
+        """All particles at the same prior (default all-ones: Beta(1,1) / Dirichlet(1,1,1)):
+        ``categories`` counts for every intervention type, or ``categories`` counts per type
+        (RobotAction 1..4 in order) for a user who answers each type differently."""
         if categories not in (2, 3):
             raise ValueError("categories must be 2 (Beta) or 3 (Dirichlet)")
         if n_particles < 1:
             raise ValueError("n_particles must be at least 1")
         one = tuple(prior) if prior is not None else (1,) * categories
-        if len(one) != categories or min(one) <= 0:
-            raise ValueError(f"prior must be {categories} positive counts")
-        counts = one * N_TYPES
+        if len(one) not in (categories, categories * N_TYPES) or min(one) <= 0:
+            raise ValueError(f"prior must be {categories} positive counts (or "
+                             f"{categories * N_TYPES}: that many per intervention type)")
+        counts = one * N_TYPES if len(one) == categories else one
         return cls(particles=(counts,) * n_particles, categories=categories)
 
     @classmethod

@@ -200,32 +200,3 @@ def fit_tilt(maps: list[GridMap], prior: MapPrior, *, rounds: int = 8, chains: i
         tilt = MapTilt(lam, tuple(b - betas[0] for b in betas),  # type: ignore[arg-type]
                        steps_per_cell=steps_per_cell)
     return tilt, log
-
-
-def main() -> None:
-    import argparse
-
-    from backend.domain import generate_map_set
-    from backend.map_library import load_maps
-    from backend.planning.worlds import derive_prior
-    from backend.study.definitions.sections import GeneratedMapsConfig
-
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--maps", choices=("paper", "study"), default="paper")
-    parser.add_argument("--rounds", type=int, default=6)
-    parser.add_argument("--chains", type=int, default=10)
-    args = parser.parse_args()
-    if args.maps == "paper":
-        library = load_maps()
-        maps = [library[f"MAP{i}"] for i in range(1, 14)]
-        prior = MapPrior()
-    else:
-        maps = generate_map_set(60, seed=99, **GeneratedMapsConfig().generator_options())
-        prior = derive_prior(maps)
-    tilt, log = fit_tilt(maps, prior, rounds=args.rounds, chains=args.chains)
-    print("\n".join(log))
-    print(tilt)
-
-
-if __name__ == "__main__":
-    main()

@@ -24,6 +24,7 @@ Every decision records the setting.
 from __future__ import annotations
 
 import random
+import time
 from collections import Counter
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
@@ -48,6 +49,9 @@ from backend.planning.team_model import (
 )
 from backend.planning.worlds import MapPrior, RobotKnowledge, WorldSampler
 from backend.policies.base import RobotDecision
+
+MIN_WORLDS = 4  # worlds drawn even when the time bound has run out
+MIN_SEARCH_S = 0.01  # the search's least time when drawing worlds used the bound
 
 WorldModel = Literal["belief", "robot_map", "true_map"]
 WORLD_MODELS = ("belief", "robot_map", "true_map")
@@ -193,10 +197,14 @@ class PlannerPolicy:
         self._restored = [(w[0], w[1], w[2]) for w in worlds]
 
     def decide(self, view: RobotView, rng: random.Random) -> RobotDecision:
+        """One answer. ``search.max_time_s`` bounds the whole decision: drawing worlds may use
+        half of it (at least ``MIN_WORLDS`` are drawn), the search gets what is left."""
         cfg = self.config
+        started = time.perf_counter()
+        bound = cfg.search.max_time_s
         if cfg.update_belief and view.response is not HumanResponse.NO_INTERVENTION:
             self.belief = self.belief.update(view.state.prev_robot, view.response, rng)
-        worlds = self._worlds(view, rng)
+        worlds = self._worlds(view, rng, None if bound is None else started + bound / 2)
         belief = cfg.world_model == "belief"
         pooled = tuple(worlds[:cfg.leaf_worlds]) if belief and cfg.leaf_walk == "pooled" else ()
         model = TeamModel(worlds[0], cfg.human, sign=cfg.sign,
@@ -232,6 +240,9 @@ class PlannerPolicy:
             action = int(RobotAction.NO_ASSIST)
             info: dict[str, Any] = {"searched": False}
         else:
+            if bound is not None:  # the search gets what drawing the worlds left
+                left = max(MIN_SEARCH_S, bound - (time.perf_counter() - started))
+                planner.config = replace(planner.config, max_time_s=left)
             action, search = planner.plan(rng)
             info = self._info(search)
         self._last_action = action
@@ -256,7 +267,8 @@ class PlannerPolicy:
             return worlds
         return rng.choices(worlds, weights=weights, k=len(worlds))
 
-    def _worlds(self, view: RobotView, rng: random.Random) -> list[Game]:
+    def _worlds(self, view: RobotView, rng: random.Random,
+                until: float | None = None) -> list[Game]:
         """The worlds the simulator plays in (see the module docstring)."""
         cfg = self.config
         if cfg.world_model != "belief":
@@ -286,7 +298,8 @@ class PlannerPolicy:
         # earlier draws that still agree with what the robot knows remain posterior draws
         pool = [g for g in self._pool
                 if g.params == view.params and sampler.consistent(g.grid, known)]
-        while len(pool) < cfg.n_worlds:
+        while len(pool) < cfg.n_worlds and (
+                until is None or len(pool) < MIN_WORLDS or time.perf_counter() < until):
             pool.append(Game(sampler.sample(known, rng), view.params, oracle=oracle))
         self._pool = pool
         return pool
@@ -368,7 +381,8 @@ def adversarial_bayes_pomcp(search: PlannerConfig | None = None,
     return replace(base, **overrides)
 
 
-def oracle(true_map: GridMap, compliance: tuple[int, int], search: PlannerConfig | None = None,
+def oracle(true_map: GridMap, compliance: tuple[int, ...],
+           search: PlannerConfig | None = None,
            **overrides: Any) -> PlannerPolicy:
     """The upper bound: Bayes-POMCP that plans on the true map and starts from the user's
     true compliance as counts (e.g. (75, 25) for a Beta(75, 25) user) for every type."""

@@ -60,17 +60,34 @@ def play_pair(population: str, index: int, search: PlannerConfig,
     return Pair(scores[0], scores[1], times[0], times[1])
 
 
-def oracle_counts(factory: HumanFactory, scale: float = 100.0) -> tuple[int, int]:
+def oracle_counts(factory: HumanFactory, scale: float = 100.0) -> tuple[int, ...]:
     """The compliance the oracle is told, as Beta counts: a Beta user's own counts, a fixed
     probability p as (100p, 100(1-p)); a dynamic user's starting counts (its compliance then
-    drifts, so the oracle is an approximate bound for it)."""
-    c = factory.compliance
+    drifts, so the oracle is an approximate bound for it). A user who answers interruptions
+    and take-controls differently gets counts per intervention type (with and without an
+    explanation alike)."""
+    by_kind = factory.by_kind
+    if by_kind:
+        per = {kind: _counts(value, scale) for kind, value in by_kind.items()}
+        base = _counts(factory.compliance, scale) if factory.compliance is not None else None
+        rows: list[int] = []
+        for action in (RobotAction.INTERRUPT, RobotAction.TAKE_CONTROL,
+                       RobotAction.INTERRUPT_EXPLAIN, RobotAction.TAKE_CONTROL_EXPLAIN):
+            found = per.get(action.kind, base)
+            assert found is not None  # a typed user gives both kinds or a theta
+            rows.extend(found)
+        return tuple(rows)
+    return _counts(factory.compliance, scale)
+
+
+def _counts(c: object, scale: float) -> tuple[int, int]:
     if isinstance(c, BetaSpec):
         return max(1, round(c.a)), max(1, round(c.b))
+    assert isinstance(c, int | float)
     return max(1, round(scale * c)), max(1, round(scale * (1 - c)))
 
 
-def decision_regret(grid: GridMap, result: RoundResult, compliance: tuple[int, int],
+def decision_regret(grid: GridMap, result: RoundResult, compliance: tuple[int, ...],
                     sims: int, rng: random.Random) -> float:
     """Mean regret per decision of a played round, judged by the oracle (true map, true
     compliance, ``sims`` simulations per search). At each state the robot met, two independent

@@ -154,3 +154,35 @@ def test_root_values_are_calibrated_on_a_small_seeded_set() -> None:
                 gaps.append(value - realised)
     assert len(gaps) > 100
     assert abs(statistics.fmean(gaps)) < 8.0
+
+
+def test_the_sampled_worlds_travel_in_the_snapshot_and_bad_ones_are_refused() -> None:
+    from backend.domain.actions import HumanAction
+    from backend.domain.views import robot_view
+
+    grid = load_maps()["MAP5"]
+    game = Game(grid)
+    state = game.initial_state()
+    first = PlannerPolicy(bayes_pomcp(PlannerConfig(n_sims=30)))
+    first.decide(robot_view(game, state, HumanAction.MOVE_RIGHT), random.Random(1))
+    snapshot = first.snapshot()
+    assert len(snapshot["worlds"]) == first.config.n_worlds
+    state = game.step(state, int(HumanAction.MOVE_RIGHT), 0)[0]
+    view = robot_view(game, state, HumanAction.MOVE_DOWN)
+    answers = []
+    for _ in range(2):
+        restored = PlannerPolicy(first.config)
+        restored.restore(snapshot)
+        answers.append(restored.decide(view, random.Random(2)).info["action_values"])
+        kept = {tuple(w) for w in restored.snapshot()["worlds"]}
+        # worlds that still agree with what the robot knows are kept, not redrawn
+        assert kept & {tuple(w) for w in snapshot["worlds"]}
+    assert answers[0] == answers[1]
+    for bad in ([[1, 2]], [[-1, 0, 0]], [[True, 0, 0]], "worlds"):
+        with pytest.raises(ValueError, match="worlds"):
+            PlannerPolicy(first.config).restore({**snapshot, "worlds": bad})
+    hole = grid.layout.holes & -grid.layout.holes  # a hole cannot be slippery
+    broken = PlannerPolicy(first.config)
+    broken.restore({**snapshot, "worlds": [[hole, 0, 0]]})
+    with pytest.raises(ValueError, match="does not fit"):
+        broken.decide(view, random.Random(2))
