@@ -2,7 +2,7 @@
 works for a user who answers interruptions and take-controls differently?
 
 Usage: python bench/adaptation.py [--pairs N] [--sims N] [--regret-sims N] [--jobs N]
-                                  [--populations SPEC ...]
+                                  [--preferred-visits N] [--populations SPEC ...]
 
 Protocol (written before the first run; docs/simulation-results.md, "Adaptation"):
 
@@ -33,6 +33,7 @@ import random
 import statistics
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from typing import Any
 
 from scipy import stats
 
@@ -74,12 +75,14 @@ def phases(result: RoundResult, regret: float) -> Phases:
                   result.score, regret)
 
 
-def play(job: tuple[str, int, int, int]) -> tuple[Phases, Phases]:
-    population, index, sims, regret_sims = job
+def play(job: tuple[str, int, int, int, int | None]) -> tuple[Phases, Phases]:
+    population, index, sims, regret_sims, visits = job
     grid = load_maps()[CLAIM_MAPS[index % len(CLAIM_MAPS)]]
     (factory,) = parse_population(population)
     out = []
-    for config in (bayes_pomcp(PlannerConfig(n_sims=sims)), pomcp(PlannerConfig(n_sims=sims))):
+    prior: dict[str, Any] = {} if visits is None else {"preferred_visits": visits}
+    for config in (bayes_pomcp(PlannerConfig(n_sims=sims), **prior),
+                   pomcp(PlannerConfig(n_sims=sims), **prior)):
         result = play_round(grid, factory(grid), PlannerPolicy(config), RoundParams(),
                             random.Random(index))
         regret = (decision_regret(grid, result, oracle_counts(factory), regret_sims,
@@ -129,10 +132,13 @@ def main() -> None:
     parser.add_argument("--regret-sims", type=int, default=0)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--populations", nargs="*", default=list(POPULATIONS))
+    parser.add_argument("--preferred-visits", type=int, default=None,
+                        help="the search prior's weight (default: the shipped one)")
     args = parser.parse_args()
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         for population in args.populations:
-            jobs = [(population, i, args.sims, args.regret_sims) for i in range(args.pairs)]
+            jobs = [(population, i, args.sims, args.regret_sims, args.preferred_visits)
+                    for i in range(args.pairs)]
             pairs = list(pool.map(play, jobs))
             for line in report(population, pairs):
                 print(line, flush=True)

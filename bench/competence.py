@@ -1,8 +1,16 @@
 """Competence benchmark: does each robot get the team to the goal, and how does it behave?
 
-Usage: python bench/competence.py [--quick] [--episodes N] [--sims N] [--jobs N]
-                                  [--map-set paper|generated|study] [--map-seed S]
-                                  [--min-true-path L]
+Usage: python bench/competence.py [--quick] [--episodes N] [--sims N[,N...]] [--jobs N]
+                                  [--map-set paper|paper13|generated|study] [--map-seed S]
+                                  [--min-true-path L] [--population SPEC ...|wide]
+                                  [--policies NAME ...]
+
+Issue 27's wider bench is ``--map-set paper13`` (MAP1..MAP13) and ``--map-set study
+--map-seed 2027`` and ``2028`` (generated study maps, planned with the generator's prior as the
+study server does), each with ``--population wide`` (psi 0.5, 0.7, 0.9 x compliance Beta(25,75),
+Beta(50,50), Beta(75,25), and the three dynamic presets); ``--sims 100,300,1000,3000`` reruns
+the planners at each count. Lines also print falls per round, the share of answers equal to
+the steering rule's, the simulation count and the population.
 
 Every policy plays the same seeded static users (expertise psi 0.7, compliance Beta(75, 25))
 on each of the paper's five simulation maps (``--map-set paper``, the default) or on five maps
@@ -34,6 +42,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from functools import cache
+from typing import Any
 
 from map_difficulty import long_path_maps  # bench/ is on sys.path when run as a script
 
@@ -41,11 +50,13 @@ from backend.domain import RobotAction, RoundParams, generate_map_set
 from backend.domain.grid import GridMap
 from backend.domain.rules import Game
 from backend.episodes import RoundResult, play_round
-from backend.humans import BetaSpec, StaticHuman
+from backend.humans import parse_human
 from backend.map_library import load_maps
+from backend.planning.map_tilt import STUDY_TILT
 from backend.planning.pomcp import PlannerConfig
 from backend.planning.team_model import off_robot_path
-from backend.policies.base import RobotPolicy
+from backend.planning.worlds import STUDY_PRIOR
+from backend.policies.base import NoAssistPolicy, RobotPolicy
 from backend.policies.heuristic import HeuristicPolicy
 from backend.policies.planner import (
     PlannerPolicy,
@@ -54,13 +65,24 @@ from backend.policies.planner import (
     oracle,
     pomcp,
 )
+from backend.simulate.claim import oracle_counts
 from backend.study.definitions.sections import GeneratedMapsConfig
 
 SIM_MAPS = ("MAP4", "MAP5", "MAP7", "MAP10", "MAP12")
 POLICIES = ("bayes_pomcp", "adv_bayes_pomcp", "pomcp", "heuristic_interrupt",
             "heuristic_take_control", "oracle")
+ALL_POLICIES = (*POLICIES, "no_assist")
+HEURISTICS = ("heuristic_interrupt", "heuristic_take_control")
+PLANNERS = ("bayes_pomcp", "adv_bayes_pomcp", "pomcp", "oracle")  # rerun at every --sims
 COMPLIANCE = (75, 25)
-MAP_SETS = ("paper", "generated", "study")
+MAP_SETS = ("paper", "paper13", "generated", "study")
+STUDY_MAPS = tuple(f"MAP{i}" for i in range(1, 14))
+DEFAULT_POPULATION = "static:psi=0.7,theta=beta(75,25)"
+# issue 27's wider bench: psi 0.5, 0.7, 0.9 crossed with compliance means 0.25, 0.5, 0.75
+WIDE_POPULATIONS = tuple(f"static:psi={psi},theta=beta({round(100 * m)},{round(100 - 100 * m)})"
+                         for psi in (0.5, 0.7, 0.9) for m in (0.25, 0.5, 0.75)) + tuple(
+    f"dynamic:psi=0.7,rule={rule}"
+    for rule in ("dislikes_take_control", "likes_explanations", "outcome_driven"))
 GENERATED_MAPS = 5
 DEFAULT_MAP_SEED = 2027
 
@@ -69,9 +91,9 @@ DEFAULT_MAP_SEED = 2027
 def map_set(kind: str, seed: int, min_true_path: int = 0) -> dict[str, GridMap]:
     """The maps of one set by name, in play order. Rebuilt (once per process) from the set's
     name, seed and path bound alone, so worker processes see the same maps as the parent."""
-    if kind == "paper":
+    if kind in ("paper", "paper13"):
         library = load_maps()
-        return {name: library[name] for name in SIM_MAPS}
+        return {name: library[name] for name in (SIM_MAPS if kind == "paper" else STUDY_MAPS)}
     if kind == "study":  # what a study's maps.generate plays, by default
         options = GeneratedMapsConfig().generator_options()
         grids = generate_map_set(GENERATED_MAPS, seed=seed, **options)
@@ -82,15 +104,21 @@ def map_set(kind: str, seed: int, min_true_path: int = 0) -> dict[str, GridMap]:
     return {grid.name: grid for grid in grids}
 
 
-def build(name: str, grid: GridMap, sims: int) -> RobotPolicy:
+def build(name: str, grid: GridMap, sims: int,
+          compliance: tuple[int, ...] = COMPLIANCE, generated: bool = False) -> RobotPolicy:
+    """One robot; ``generated`` plans a generated map with the generator's prior, as the
+    study server does."""
     search = PlannerConfig(n_sims=sims)
+    study: dict[str, Any] = {"map_prior": STUDY_PRIOR, "map_tilt": STUDY_TILT} if generated \
+        else {}
     makers: dict[str, Callable[[], RobotPolicy]] = {
-        "bayes_pomcp": lambda: PlannerPolicy(bayes_pomcp(search)),
-        "adv_bayes_pomcp": lambda: PlannerPolicy(adversarial_bayes_pomcp(search)),
-        "pomcp": lambda: PlannerPolicy(pomcp(search)),
+        "bayes_pomcp": lambda: PlannerPolicy(bayes_pomcp(search, **study)),
+        "adv_bayes_pomcp": lambda: PlannerPolicy(adversarial_bayes_pomcp(search, **study)),
+        "pomcp": lambda: PlannerPolicy(pomcp(search, **study)),
         "heuristic_interrupt": lambda: HeuristicPolicy(RobotAction.INTERRUPT_EXPLAIN),
         "heuristic_take_control": lambda: HeuristicPolicy(RobotAction.TAKE_CONTROL_EXPLAIN),
-        "oracle": lambda: oracle(grid, COMPLIANCE, search),
+        "no_assist": NoAssistPolicy,
+        "oracle": lambda: oracle(grid, compliance, search),
     }
     return makers[name]()
 
@@ -122,6 +150,8 @@ class Line:
     reward: float
     falls_per_round: float = 0.0
     steering_share: float = 0.0  # answers equal to the steering rule's, where one could act
+    population: str = DEFAULT_POPULATION
+    sims: int = 100
 
     def __str__(self) -> str:
         return (f"planner={self.planner} map={self.map_name} episodes={self.episodes} "
@@ -130,7 +160,8 @@ class Line:
                 f"max_repeat_interventions={self.max_repeat} "
                 f"mean_team_reward={self.reward:.2f} "
                 f"falls_per_round={self.falls_per_round:.2f} "
-                f"steering_share={self.steering_share:.3f}")
+                f"steering_share={self.steering_share:.3f} sims={self.sims} "
+                f"population={self.population}")
 
 
 @dataclass(frozen=True)
@@ -144,6 +175,7 @@ class Job:
     episodes: int
     sims: int
     min_true_path: int = 0
+    population: str = DEFAULT_POPULATION
 
 
 def steering_answers(result: RoundResult, game: Game) -> tuple[int, int]:
@@ -167,16 +199,20 @@ def measure(job: Job) -> Line:
     grid = maps[map_name]
     map_index = list(maps).index(map_name)
     results = []
+    factory = parse_human(job.population)
+    compliance = oracle_counts(factory)
+    generated = job.map_set in ("generated", "study")
     for seed in range(episodes):
-        user = StaticHuman(0.7, BetaSpec(*COMPLIANCE))
+        user = factory(grid)
         # the episode seed depends only on the map's place in its set and the seed: every
         # policy meets the same users (on the paper set, the seeds used before map sets)
         rng = random.Random(seed * 1009 + map_index)
-        results.append(play_round(grid, user, build(name, grid, sims), RoundParams(), rng))
+        robot = build(name, grid, sims, compliance, generated)
+        results.append(play_round(grid, user, robot, RoundParams(), rng))
     turns = sum(len(r.steps) for r in results)
     game = Game(grid, RoundParams())
     steering = [steering_answers(r, game) for r in results]
-    return Line(name, map_name, episodes,
+    return Line(name, map_name, episodes, population=job.population, sims=sims,
                 goal_rate=sum(r.reached_goal for r in results) / episodes,
                 interventions_per_turn=sum(r.interventions for r in results) / turns,
                 max_repeat=max(max_repeat_interventions(r) for r in results),
@@ -186,26 +222,42 @@ def measure(job: Job) -> Line:
 
 
 def targets(lines: Sequence[Line]) -> list[str]:
-    """Issue 14's targets, each judged on the figures just printed."""
-    by = {(line.planner, line.map_name): line for line in lines}
+    """Issue 14's targets and issue 27's, each judged on the figures just printed, per
+    population, simulation count and map: Bayes-POMCP's goal rate >= 0.9 where the oracle's
+    is >= 0.95 (else >= 95 % of the oracle's), its reward above both heuristics' (and
+    no-assist's, when it ran), the adversary's below both heuristics'."""
+    by = {(line.planner, line.map_name, line.population, line.sims): line for line in lines}
     out = []
-    for map_name in dict.fromkeys(line.map_name for line in lines):
-        bayes, ora = by[("bayes_pomcp", map_name)], by[("oracle", map_name)]
-        need = 0.9 if ora.goal_rate >= 0.9 else 0.95 * ora.goal_rate
-        out.append(f"target=bayes_goal_rate map={map_name} value={bayes.goal_rate:.3f} "
-                   f"need>={need:.3f} met={'yes' if bayes.goal_rate >= need else 'no'}")
-        best_heuristic = max(by[(h, map_name)].reward for h in POLICIES if h.startswith("heu"))
-        worst_heuristic = min(by[(h, map_name)].reward for h in POLICIES if h.startswith("heu"))
-        ok = bayes.reward > best_heuristic
-        out.append(f"target=bayes_reward_above_heuristics map={map_name} "
-                   f"value={bayes.reward:.2f} need>{best_heuristic:.2f} "
-                   f"met={'yes' if ok else 'no'}")
-        adv = by[("adv_bayes_pomcp", map_name)].reward
-        out.append(f"target=adv_reward_below_heuristics map={map_name} value={adv:.2f} "
-                   f"need<{worst_heuristic:.2f} met={'yes' if adv < worst_heuristic else 'no'}")
-    worst = max(line.max_repeat for line in lines)
-    out.append(f"target=max_repeat_interventions value={worst} need<=1 "
-               f"met={'yes' if worst <= 1 else 'no'}")
+    groups = dict.fromkeys((line.map_name, line.population, line.sims) for line in lines)
+    for map_name, population, sims in groups:
+        def get(planner: str) -> Line | None:
+            return by.get((planner, map_name, population, sims))  # noqa: B023
+        where = f"map={map_name} sims={sims} population={population}"
+        bayes, ora = get("bayes_pomcp"), get("oracle")
+        if bayes is None:
+            continue
+        if ora is not None:
+            need = 0.9 if ora.goal_rate >= 0.95 else 0.95 * ora.goal_rate
+            out.append(f"target=bayes_goal_rate {where} value={bayes.goal_rate:.3f} "
+                       f"need>={need:.3f} met={'yes' if bayes.goal_rate >= need else 'no'}")
+        others = [line for h in (*HEURISTICS, "no_assist") if (line := get(h)) is not None]
+        if others:
+            best = max(line.reward for line in others)
+            out.append(f"target=bayes_reward_above_baselines {where} value={bayes.reward:.2f} "
+                       f"need>{best:.2f} met={'yes' if bayes.reward > best else 'no'}")
+        heuristics = [line for h in HEURISTICS if (line := get(h)) is not None]
+        adv = get("adv_bayes_pomcp")
+        if adv is not None and heuristics:
+            worst = min(line.reward for line in heuristics)
+            out.append(f"target=adv_reward_below_heuristics {where} value={adv.reward:.2f} "
+                       f"need<{worst:.2f} met={'yes' if adv.reward < worst else 'no'}")
+            fewest = min(line.falls_per_round for line in [*heuristics, adv])
+            out.append(f"target=bayes_falls_below_heuristics_and_adversary {where} "
+                       f"value={bayes.falls_per_round:.2f} need<{fewest:.2f} "
+                       f"met={'yes' if bayes.falls_per_round < fewest else 'no'}")
+    worst_repeat = max(line.max_repeat for line in lines)
+    out.append(f"target=max_repeat_interventions value={worst_repeat} need<=1 "
+               f"met={'yes' if worst_repeat <= 1 else 'no'}")
     return out
 
 
@@ -214,21 +266,41 @@ def main() -> None:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="20 episodes per policy and map")
     parser.add_argument("--episodes", type=int, default=None, help="episodes per policy and map")
-    parser.add_argument("--sims", type=int, default=100, help="simulations per decision")
+    parser.add_argument("--sims", default="100",
+                        help="simulations per decision, or a comma list (100,300,1000,3000)")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes")
     parser.add_argument("--map-set", choices=MAP_SETS, default="paper",
-                        help="the paper's simulation maps or 5 generated maps")
+                        help="the paper's 5 simulation maps, its 13 study maps (paper13), or 5 "
+                             "generated maps")
     parser.add_argument("--map-seed", type=int, default=DEFAULT_MAP_SEED,
-                        help="generate_map_set seed for --map-set generated")
+                        help="generate_map_set seed for --map-set generated/study")
     parser.add_argument("--min-true-path", type=int, default=0, metavar="L",
                         help="--map-set generated: only maps whose true shortest path is >= L")
+    parser.add_argument("--population", nargs="*", default=[DEFAULT_POPULATION],
+                        help="simulated-human specs (backend.humans.population); 'wide' is "
+                             "issue 27's grid of psi x compliance plus the dynamic presets")
+    parser.add_argument("--policies", nargs="*", default=list(POLICIES), choices=ALL_POLICIES)
     args = parser.parse_args()
     if args.min_true_path and args.map_set != "generated":
         parser.error("--min-true-path needs --map-set generated")
+    try:
+        sims = [int(n) for n in str(args.sims).split(",")]
+    except ValueError:
+        parser.error("--sims takes a number or a comma list of numbers")
+    if min(sims) < 1:
+        parser.error("--sims must be at least 1")
+    populations = [p for spec in args.population
+                   for p in (WIDE_POPULATIONS if spec == "wide" else (spec,))]
+    for spec in populations:
+        try:
+            parse_human(spec)
+        except ValueError as error:
+            parser.error(f"--population {spec!r}: {error}")
     episodes = args.episodes or (20 if args.quick else 40)
     names = list(map_set(args.map_set, args.map_seed, args.min_true_path))
-    jobs = [Job(name, args.map_set, args.map_seed, m, episodes, args.sims, args.min_true_path)
-            for name in POLICIES for m in names]
+    jobs = [Job(name, args.map_set, args.map_seed, m, episodes, n, args.min_true_path, pop)
+            for pop in populations for n in sims for name in args.policies for m in names
+            if n == sims[0] or name in PLANNERS]
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         lines = list(pool.map(measure, jobs))
     for line in lines:
