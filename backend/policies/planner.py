@@ -50,7 +50,8 @@ from backend.planning.team_model import (
 from backend.planning.worlds import MapPrior, RobotKnowledge, WorldSampler
 from backend.policies.base import RobotDecision
 
-MIN_WORLDS = 4  # worlds drawn even when the time bound has run out
+MIN_WORLDS = 4  # worlds drawn however short the time bound
+WORLD_DRAW_S = 0.01  # what drawing one tilted world costs (about 8 ms on the 2-core machine)
 MIN_SEARCH_S = 0.01  # the search's least time when drawing worlds used the bound
 
 WorldModel = Literal["belief", "robot_map", "true_map"]
@@ -197,14 +198,19 @@ class PlannerPolicy:
         self._restored = [(w[0], w[1], w[2]) for w in worlds]
 
     def decide(self, view: RobotView, rng: random.Random) -> RobotDecision:
-        """One answer. ``search.max_time_s`` bounds the whole decision: drawing worlds may use
-        half of it (at least ``MIN_WORLDS`` are drawn), the search gets what is left."""
+        """One answer. ``search.max_time_s`` bounds the whole decision: drawing worlds gets a
+        budget of half of it, counted in worlds at ``WORLD_DRAW_S`` each (a count, not a
+        clock, so a replay draws the same worlds on any machine; at least ``MIN_WORLDS``),
+        and the search gets what is left."""
         cfg = self.config
         started = time.perf_counter()
         bound = cfg.search.max_time_s
         if cfg.update_belief and view.response is not HumanResponse.NO_INTERVENTION:
             self.belief = self.belief.update(view.state.prev_robot, view.response, rng)
-        worlds = self._worlds(view, rng, None if bound is None else started + bound / 2)
+        limit = cfg.n_worlds
+        if bound is not None and cfg.map_tilt is not None:
+            limit = max(MIN_WORLDS, min(limit, int(bound / 2 / WORLD_DRAW_S)))
+        worlds = self._worlds(view, rng, limit)
         belief = cfg.world_model == "belief"
         pooled = tuple(worlds[:cfg.leaf_worlds]) if belief and cfg.leaf_walk == "pooled" else ()
         model = TeamModel(worlds[0], cfg.human, sign=cfg.sign,
@@ -267,8 +273,7 @@ class PlannerPolicy:
             return worlds
         return rng.choices(worlds, weights=weights, k=len(worlds))
 
-    def _worlds(self, view: RobotView, rng: random.Random,
-                until: float | None = None) -> list[Game]:
+    def _worlds(self, view: RobotView, rng: random.Random, limit: int) -> list[Game]:
         """The worlds the simulator plays in (see the module docstring)."""
         cfg = self.config
         if cfg.world_model != "belief":
@@ -298,8 +303,7 @@ class PlannerPolicy:
         # earlier draws that still agree with what the robot knows remain posterior draws
         pool = [g for g in self._pool
                 if g.params == view.params and sampler.consistent(g.grid, known)]
-        while len(pool) < cfg.n_worlds and (
-                until is None or len(pool) < MIN_WORLDS or time.perf_counter() < until):
+        while len(pool) < limit:
             pool.append(Game(sampler.sample(known, rng), view.params, oracle=oracle))
         self._pool = pool
         return pool
