@@ -5,8 +5,7 @@ from __future__ import annotations
 
 import random
 from collections import Counter
-from collections.abc import Mapping
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import pytest
 
@@ -25,6 +24,7 @@ from backend.episodes import RoundResult, play_round
 from backend.humans import BetaSpec, StaticHuman, parse_human
 from backend.map_library import load_maps
 from backend.policies import RobotDecision
+from backend.policies.base import NoAssistPolicy
 from tests.humans.helpers import RIGHT, lake, response, responses, view_after
 
 INT, INT_X = RobotAction.INTERRUPT, RobotAction.INTERRUPT_EXPLAIN
@@ -101,26 +101,14 @@ def test_refusals_still_split_by_detect_share() -> None:
 
 
 # --- whole rounds through the real runner --------------------------------------------------
-class RandomRobot:
+class RandomRobot(NoAssistPolicy):
     """Answers every proposal with a uniformly random robot action (all kinds, explained or
     not); the paper's rules turn some of them into no-assist."""
 
     name = "random"
 
-    def reset(self) -> None:
-        return None
-
     def decide(self, view: RobotView, rng: random.Random) -> RobotDecision:
         return RobotDecision(rng.choice(list(RobotAction)))
-
-    def describe(self) -> dict[str, Any]:
-        return {"policy": self.name}
-
-    def snapshot(self) -> dict[str, Any]:
-        return {}
-
-    def restore(self, state: Mapping[str, Any]) -> None:
-        return None
 
 
 class Answer(NamedTuple):
